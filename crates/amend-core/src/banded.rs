@@ -1,17 +1,65 @@
-//! Cholesky factorisation and solves for symmetric positive definite band matrices.
+//! Cholesky factorisation and solves for symmetric positive definite band matrices of
+//! half-bandwidth B <= 3, in f64 or in double-double.
 //!
-//! nalgebra has no band solver and a general sparse one costs more in set-up than the whole
-//! solve at the sizes we meet (n <= a few hundred, bandwidth <= 3); `amend bench extrapolate`
-//! measures this path against a dense baseline.
+//! nalgebra has no band solver, and a general sparse one costs more in set-up than the whole
+//! solve at the sizes we meet (n up to a few hundred, bandwidth <= 3). The bandwidth is a const
+//! parameter of the methods so that the inner loops unroll; `amend bench extrapolate` measures
+//! the extrapolation built on this against the dense closed form.
 
-/// L of A = L L^T for an m x m SPD matrix of half-bandwidth b, stored by rows:
-/// `l[i * (b + 1) + d]` is L[i, i - d].
+use std::ops::{Add, Div, Mul, Sub};
+
+use crate::double_double::DoubleDouble;
+
+/// Row storage width: L[i, i - d] for d = 0..=3.
+const WIDTH: usize = 4;
+
+/// The arithmetic the solver needs: f64, or double-double where f64 loses too many digits.
+pub(crate) trait Real:
+    Copy
+    + Default
+    + From<f64>
+    + PartialOrd
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+{
+    fn sqrt(self) -> Self;
+    fn to_f64(self) -> f64;
+    fn is_finite(self) -> bool;
+}
+
+impl Real for f64 {
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+    fn is_finite(self) -> bool {
+        f64::is_finite(self)
+    }
+}
+
+impl Real for DoubleDouble {
+    fn sqrt(self) -> Self {
+        DoubleDouble::sqrt(self)
+    }
+    fn to_f64(self) -> f64 {
+        DoubleDouble::to_f64(self)
+    }
+    fn is_finite(self) -> bool {
+        DoubleDouble::is_finite(self)
+    }
+}
+
+/// L of A = L L^T for an m x m SPD matrix of half-bandwidth B <= 3: `rows[i][d]` is
+/// L[i, i - d], with the reciprocal of the diagonal kept for the solves. Solve with the B you
+/// factored with.
 #[derive(Debug, Clone)]
-pub(crate) struct BandCholesky {
-    m: usize,
-    b: usize,
-    l: Vec<f64>,
-    inv_diag: Vec<f64>,
+pub(crate) struct BandCholesky<T> {
+    rows: Vec<[T; WIDTH]>,
+    inv_diag: Vec<T>,
 }
 
 /// Where a factorisation broke down: the row and the non-positive pivot.
@@ -21,56 +69,86 @@ pub(crate) struct NotPositiveDefinite {
     pub pivot: f64,
 }
 
-impl BandCholesky {
-    /// Factors the m x m matrix whose entry (i, i - d), d <= b, is `entry(i, d)`.
-    pub fn factor(
+impl<T: Real> BandCholesky<T> {
+    /// Factors the m x m matrix whose entry (i, i - d), d <= B, is `entry(i, d)`.
+    pub fn factor<const B: usize>(
         m: usize,
-        b: usize,
         entry: impl Fn(usize, usize) -> f64,
     ) -> Result<Self, NotPositiveDefinite> {
-        let w = b + 1;
-        let mut l = vec![0.0; m * w];
-        let mut inv_diag = vec![0.0; m];
+        const { assert!(B >= 1 && B < WIDTH) };
+        let zero = T::default();
+        let mut rows = vec![[zero; WIDTH]; m];
+        let mut inv_diag = vec![zero; m];
         for i in 0..m {
-            let first = i.saturating_sub(b);
-            for j in first..=i {
-                let d = i - j;
-                let mut s = entry(i, d);
-                for k in first..j {
-                    s -= l[i * w + (i - k)] * l[j * w + (j - k)];
+            // L[i, j] for j = i - B ..= i; L[i, k] L[j, k] summed over k = i - B .. j.
+            for d in (0..=B.min(i)).rev() {
+                let j = i - d;
+                let mut s = T::from(entry(i, d));
+                for e in d + 1..=B.min(i) {
+                    // k = i - e, so L[i, k] = rows[i][e] and L[j, k] = rows[j][e - d].
+                    s = s - rows[i][e] * rows[j][e - d];
                 }
                 if d == 0 {
-                    if !(s > 0.0) || !s.is_finite() {
-                        return Err(NotPositiveDefinite { row: i, pivot: s });
+                    if !(s > zero && s.is_finite()) {
+                        return Err(NotPositiveDefinite {
+                            row: i,
+                            pivot: s.to_f64(),
+                        });
                     }
                     let root = s.sqrt();
-                    l[i * w] = root;
-                    inv_diag[i] = 1.0 / root;
+                    rows[i][0] = root;
+                    inv_diag[i] = T::from(1.0) / root;
                 } else {
-                    l[i * w + d] = s * inv_diag[j];
+                    rows[i][d] = s * inv_diag[j];
                 }
             }
         }
-        Ok(Self { m, b, l, inv_diag })
+        Ok(Self { rows, inv_diag })
+    }
+
+    /// The order m of the factored matrix.
+    #[cfg(test)]
+    pub fn size(&self) -> usize {
+        self.rows.len()
     }
 
     /// Solves A x = rhs in place.
-    pub fn solve_in_place(&self, x: &mut [f64]) {
-        debug_assert_eq!(x.len(), self.m);
-        let w = self.b + 1;
-        for i in 0..self.m {
+    pub fn solve_in_place<const B: usize>(&self, x: &mut [T]) {
+        self.solve_from::<B>(0, x);
+    }
+
+    /// Solves A x = rhs in place for a right-hand side that is zero before row `first`.
+    pub fn solve_from<const B: usize>(&self, first: usize, x: &mut [T]) {
+        let m = self.rows.len();
+        debug_assert_eq!(x.len(), m);
+        let rows = &self.rows[..m];
+        let inv = &self.inv_diag[..m];
+        for i in first..m {
             let mut s = x[i];
-            for k in i.saturating_sub(self.b)..i {
-                s -= self.l[i * w + (i - k)] * x[k];
+            if i >= B {
+                // Full rows: a fixed-length loop the compiler unrolls.
+                for e in 1..=B {
+                    s = s - rows[i][e] * x[i - e];
+                }
+            } else {
+                for e in 1..=i {
+                    s = s - rows[i][e] * x[i - e];
+                }
             }
-            x[i] = s * self.inv_diag[i];
+            x[i] = s * inv[i];
         }
-        for i in (0..self.m).rev() {
+        for i in (0..m).rev() {
             let mut s = x[i];
-            for k in i + 1..self.m.min(i + w) {
-                s -= self.l[k * w + (k - i)] * x[k];
+            if i + B < m {
+                for e in 1..=B {
+                    s = s - rows[i + e][e] * x[i + e];
+                }
+            } else {
+                for e in 1..m - i {
+                    s = s - rows[i + e][e] * x[i + e];
+                }
             }
-            x[i] = s * self.inv_diag[i];
+            x[i] = s * inv[i];
         }
     }
 }
@@ -80,33 +158,59 @@ mod tests {
     use super::*;
     use nalgebra::{DMatrix, DVector};
 
-    #[test]
-    fn agrees_with_dense_solve() {
-        // A pentadiagonal SPD matrix (diagonally dominant) and a dense LU reference.
-        let m = 9;
-        let b = 2;
+    fn check<T: Real, const B: usize>() {
+        // A diagonally dominant SPD band matrix and a dense LU reference.
+        let m = 11;
         let entry = |i: usize, d: usize| match d {
-            0 => 6.0 + i as f64 * 0.1,
+            0 => 8.0 + i as f64 * 0.1,
             1 => -1.5 + 0.01 * i as f64,
-            _ => 0.7,
+            2 => 0.7,
+            _ => -0.3,
         };
         let dense = DMatrix::from_fn(m, m, |i, j| {
             let (hi, lo) = if i >= j { (i, j) } else { (j, i) };
-            if hi - lo <= b { entry(hi, hi - lo) } else { 0.0 }
+            if hi - lo <= B {
+                entry(hi, hi - lo)
+            } else {
+                0.0
+            }
         });
         let rhs = DVector::from_fn(m, |i, _| (i as f64 * 1.3).sin());
         let reference = dense.clone().lu().solve(&rhs).unwrap();
-        let chol = BandCholesky::factor(m, b, entry).unwrap();
-        let mut x = rhs.as_slice().to_vec();
-        chol.solve_in_place(&mut x);
+        let chol = BandCholesky::<T>::factor::<B>(m, entry).unwrap();
+        let mut x: Vec<T> = rhs.iter().map(|&v| T::from(v)).collect();
+        chol.solve_in_place::<B>(&mut x);
         for i in 0..m {
-            assert!((x[i] - reference[i]).abs() < 1e-13, "row {i}");
+            assert!(
+                (x[i].to_f64() - reference[i]).abs() < 1e-13,
+                "B = {B}, row {i}"
+            );
+        }
+        let mut unit = vec![T::default(); m];
+        unit[4] = T::from(1.0);
+        chol.solve_from::<B>(4, &mut unit);
+        let column = dense.try_inverse().unwrap().column(4).clone_owned();
+        for i in 0..m {
+            assert!(
+                (unit[i].to_f64() - column[i]).abs() < 1e-13,
+                "B = {B}, unit solve row {i}"
+            );
         }
     }
 
     #[test]
+    fn agrees_with_dense_solve() {
+        check::<f64, 1>();
+        check::<f64, 2>();
+        check::<f64, 3>();
+        check::<DoubleDouble, 1>();
+        check::<DoubleDouble, 3>();
+    }
+
+    #[test]
     fn reports_indefinite_matrix() {
-        let err = BandCholesky::factor(3, 1, |_, d| if d == 0 { 1.0 } else { 2.0 }).unwrap_err();
+        let err =
+            BandCholesky::<f64>::factor::<1>(3, |_, d| if d == 0 { 1.0 } else { 2.0 }).unwrap_err();
         assert_eq!(err.row, 1);
         assert!(err.pivot <= 0.0);
     }

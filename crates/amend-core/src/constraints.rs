@@ -40,13 +40,16 @@ pub struct Constraints {
     n: usize,
     fixed: Vec<usize>,
     corrected: Vec<usize>,
-    corrected_slot: Vec<usize>,
 }
 
 impl Constraints {
     /// Constraints for a trajectory of `n` waypoints corrected at `corrected` (in the order
     /// given; the influence columns follow this order).
     pub fn new(n: usize, corrected: &[usize], goal: Goal) -> Result<Self> {
+        Self::from_indices(n, corrected.to_vec(), goal)
+    }
+
+    fn from_indices(n: usize, corrected: Vec<usize>, goal: Goal) -> Result<Self> {
         if n < 3 {
             return Err(Error::TooFewWaypoints { n });
         }
@@ -77,20 +80,15 @@ impl Constraints {
         }
         let mut fixed = Vec::with_capacity(corrected.len() + 2);
         fixed.push(0);
-        fixed.extend_from_slice(corrected);
+        fixed.extend_from_slice(&corrected);
         if goal == Goal::Fixed {
             fixed.push(last);
         }
         fixed.sort_unstable();
-        let corrected_slot = corrected
-            .iter()
-            .map(|c| fixed.binary_search(c).expect("corrected index is in the fixed set"))
-            .collect();
         Ok(Self {
             n,
             fixed,
-            corrected: corrected.to_vec(),
-            corrected_slot,
+            corrected,
         })
     }
 
@@ -104,24 +102,36 @@ impl Constraints {
         &self.fixed
     }
 
+    /// The free indices F (the complement of S), in order.
+    pub fn free(&self) -> impl Iterator<Item = usize> + '_ {
+        let mut pins = self.fixed.iter().peekable();
+        (0..self.n).filter(move |t| pins.next_if_eq(&t).is_none())
+    }
+
+    /// Whether the goal is pinned.
+    pub fn goal(&self) -> Goal {
+        if self.fixed.last() == Some(&(self.n - 1)) && !self.corrected.contains(&(self.n - 1)) {
+            Goal::Fixed
+        } else {
+            Goal::Free
+        }
+    }
+
     /// The corrected indices, in the order given.
     pub fn corrected(&self) -> &[usize] {
         &self.corrected
     }
 
-    /// For each corrected index, its position in [`Constraints::fixed`].
-    pub fn corrected_slots(&self) -> &[usize] {
-        &self.corrected_slot
+    /// The position of corrected index number `j` in [`Constraints::fixed`].
+    pub fn corrected_slot(&self, j: usize) -> usize {
+        self.fixed
+            .binary_search(&self.corrected[j])
+            .expect("every corrected index is pinned")
     }
 
     /// Whether waypoint `t` is pinned.
     pub fn is_fixed(&self, t: usize) -> bool {
         self.fixed.binary_search(&t).is_ok()
-    }
-
-    /// The free indices F (the complement of S), in order.
-    pub fn free(&self) -> impl Iterator<Item = usize> + '_ {
-        (0..self.n).filter(|t| !self.is_fixed(*t))
     }
 }
 
@@ -134,7 +144,7 @@ pub fn check_corrections(
     goal: Goal,
 ) -> Result<Constraints> {
     let indices: Vec<usize> = corrections.iter().map(|c| c.index).collect();
-    let constraints = Constraints::new(n, &indices, goal)?;
+    let constraints = Constraints::from_indices(n, indices, goal)?;
     for c in corrections {
         if c.q.len() != dof {
             return Err(Error::CorrectionDimension {
@@ -158,8 +168,17 @@ mod tests {
     fn index_rules() {
         let c = Constraints::new(6, &[3, 1], Goal::Fixed).unwrap();
         assert_eq!(c.fixed(), &[0, 1, 3, 5]);
-        assert_eq!(c.corrected_slots(), &[2, 1]);
+        assert_eq!((c.corrected_slot(0), c.corrected_slot(1)), (2, 1));
         assert_eq!(c.free().collect::<Vec<_>>(), vec![2, 4]);
+        assert_eq!(c.goal(), Goal::Fixed);
+        assert_eq!(
+            Constraints::new(6, &[5], Goal::Free).unwrap().goal(),
+            Goal::Free
+        );
+        assert_eq!(
+            Constraints::new(6, &[2], Goal::Free).unwrap().goal(),
+            Goal::Free
+        );
 
         let c = Constraints::new(6, &[5], Goal::Free).unwrap();
         assert_eq!(c.fixed(), &[0, 5]);
@@ -168,7 +187,10 @@ mod tests {
         assert!(msg(Constraints::new(6, &[0], Goal::Free)).contains("index 0: the start is fixed"));
         assert!(msg(Constraints::new(6, &[5], Goal::Fixed)).contains("index 5: the goal is fixed"));
         assert!(msg(Constraints::new(6, &[6], Goal::Free)).contains("index 6 is out of range"));
-        assert!(msg(Constraints::new(6, &[2, 2], Goal::Fixed)).contains("waypoint 2 is corrected twice"));
+        assert!(
+            msg(Constraints::new(6, &[2, 2], Goal::Fixed))
+                .contains("waypoint 2 is corrected twice")
+        );
         assert!(msg(Constraints::new(6, &[], Goal::Fixed)).contains("no corrections"));
         assert!(msg(Constraints::new(2, &[1], Goal::Free)).contains("at least 3 waypoints"));
     }
@@ -177,11 +199,15 @@ mod tests {
     fn correction_shape_and_values() {
         let bad_len = [Correction::new(2, vec![0.0])];
         let err = check_corrections(5, 2, &bad_len, Goal::Fixed).unwrap_err();
-        assert!(err.to_string().contains("has 1 joint values, expected 2"), "{err}");
+        assert!(
+            err.to_string().contains("has 1 joint values, expected 2"),
+            "{err}"
+        );
         let nan = [Correction::new(2, vec![0.0, f64::INFINITY])];
         let err = check_corrections(5, 2, &nan, Goal::Fixed).unwrap_err();
         assert!(
-            err.to_string().contains("correction at index 2, joint 1 is inf"),
+            err.to_string()
+                .contains("correction at index 2, joint 1 is inf"),
             "{err}"
         );
     }

@@ -8,7 +8,9 @@ use thiserror::Error;
 #[non_exhaustive]
 pub enum Error {
     /// A trajectory needs a start, a goal and at least one waypoint between them.
-    #[error("a trajectory needs at least 3 waypoints (start, one interior waypoint, goal), got {n}")]
+    #[error(
+        "a trajectory needs at least 3 waypoints (start, one interior waypoint, goal), got {n}"
+    )]
     TooFewWaypoints {
         /// The number of waypoints given.
         n: usize,
@@ -17,7 +19,9 @@ pub enum Error {
     #[error("waypoints need at least one joint value, got 0")]
     NoJoints,
     /// Waypoints of unequal length.
-    #[error("waypoint {index} has {len} joint values, expected {expected} (the length of waypoint 0)")]
+    #[error(
+        "waypoint {index} has {len} joint values, expected {expected} (the length of waypoint 0)"
+    )]
     RaggedWaypoint {
         /// The waypoint at fault.
         index: usize,
@@ -38,7 +42,9 @@ pub enum Error {
     #[error("no corrections given: expected at least one {{\"index\": t, \"q\": [...]}}")]
     NoCorrections,
     /// A correction of the start, which is always fixed.
-    #[error("correction at index 0: the start is fixed; correct an interior waypoint 1..={last_interior}")]
+    #[error(
+        "correction at index 0: the start is fixed; correct an interior waypoint 1..={last_interior}"
+    )]
     CorrectionAtStart {
         /// The last interior index.
         last_interior: usize,
@@ -54,7 +60,9 @@ pub enum Error {
         last_interior: usize,
     },
     /// A correction index past the goal.
-    #[error("correction index {index} is out of range: the trajectory has {n} waypoints (indices 0..={last})")]
+    #[error(
+        "correction index {index} is out of range: the trajectory has {n} waypoints (indices 0..={last})"
+    )]
     CorrectionOutOfRange {
         /// The index given.
         index: usize,
@@ -70,7 +78,9 @@ pub enum Error {
         index: usize,
     },
     /// A corrected configuration of the wrong length.
-    #[error("the correction at index {index} has {len} joint values, expected {expected} (the trajectory's joint count)")]
+    #[error(
+        "the correction at index {index} has {len} joint values, expected {expected} (the trajectory's joint count)"
+    )]
     CorrectionDimension {
         /// The corrected index.
         index: usize,
@@ -86,7 +96,9 @@ pub enum Error {
         sigma: f64,
     },
     /// A finite-difference order outside 1..=3.
-    #[error("finite-difference order {order} is not supported, expected 1 (velocity), 2 (acceleration) or 3 (jerk)")]
+    #[error(
+        "finite-difference order {order} is not supported, expected 1 (velocity), 2 (acceleration) or 3 (jerk)"
+    )]
     InvalidOrder {
         /// The order given.
         order: usize,
@@ -104,7 +116,9 @@ pub enum Error {
         cols: usize,
     },
     /// A custom matrix whose size does not match the trajectory.
-    #[error("custom {role} matrix is {size} x {size}, but the trajectory has {n} waypoints: expected a {n} x {n} matrix")]
+    #[error(
+        "custom {role} matrix is {size} x {size}, but the trajectory has {n} waypoints: expected a {n} x {n} matrix"
+    )]
     MatrixSizeMismatch {
         /// "A" or "kernel".
         role: &'static str,
@@ -114,7 +128,9 @@ pub enum Error {
         n: usize,
     },
     /// A custom matrix that is not symmetric.
-    #[error("custom {role} matrix is not symmetric: entry ({i}, {j}) is {a_ij} but ({j}, {i}) is {a_ji}")]
+    #[error(
+        "custom {role} matrix is not symmetric: entry ({i}, {j}) is {a_ij} but ({j}, {i}) is {a_ji}"
+    )]
     MatrixNotSymmetric {
         /// "A" or "kernel".
         role: &'static str,
@@ -142,7 +158,9 @@ pub enum Error {
         threshold: f64,
     },
     /// A built-in banded system failed to factor (cannot happen for SPD input; reported, not hidden).
-    #[error("the {norm} system for constrained waypoints {indices:?} failed to factor at row {row} (pivot {pivot:e})")]
+    #[error(
+        "the {norm} system for constrained waypoints {indices:?} failed to factor at row {row} (pivot {pivot:e})"
+    )]
     FactorisationFailed {
         /// The norm's label.
         norm: String,
@@ -170,7 +188,9 @@ pub enum Error {
         hint: String,
     },
     /// A norm name that does not parse.
-    #[error("unknown norm '{given}', expected one of: euclidean, velocity, acceleration, jerk, rbf:SIGMA (e.g. rbf:3)")]
+    #[error(
+        "unknown norm '{given}', expected one of: euclidean, velocity, acceleration, jerk, rbf:SIGMA (e.g. rbf:3)"
+    )]
     UnknownNorm {
         /// The text given.
         given: String,

@@ -38,29 +38,66 @@ pub fn extrapolate<N: InnerProduct + ?Sized>(
     let constraints = check_corrections(xi.len(), dof, corrections, goal)?;
     let p = norm.influence(&constraints)?;
 
-    let mut delta = vec![0.0; xi.len() * dof];
+    let mut xibar = xi.clone();
+    let (out, bound) = xibar.as_flat_mut();
+    // The change of each corrected waypoint; on the stack for arms of up to 16 joints.
+    let mut stack = [0.0; 16];
+    let mut heap = Vec::new();
+    let change: &mut [f64] = if dof <= stack.len() {
+        &mut stack[..dof]
+    } else {
+        heap.resize(dof, 0.0);
+        &mut heap
+    };
     for (j, c) in corrections.iter().enumerate() {
-        let current = xi.waypoint(c.index);
-        for (t, &weight) in p.column(j).iter().enumerate() {
-            if weight == 0.0 {
-                continue;
-            }
-            let row = &mut delta[t * dof..(t + 1) * dof];
-            for ((d, target), now) in row.iter_mut().zip(&c.q).zip(current) {
-                *d += weight * (target - now);
-            }
+        for ((d, target), now) in change.iter_mut().zip(&c.q).zip(xi.waypoint(c.index)) {
+            *d = target - now;
+        }
+        let weights = p.column(j);
+        let weights = weights.as_slice();
+        let largest = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        *bound += largest(weights) * largest(change);
+        match dof {
+            6 => add_outer::<6>(out, weights, change),
+            7 => add_outer::<7>(out, weights, change),
+            _ => add_outer_any(out, weights, change),
         }
     }
-    let mut xibar = xi.clone();
-    xibar.add_flat(&delta);
-    if let Some((k, &v)) = xibar.as_flat().iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        // Only reachable with corrections of ~1e308; say so rather than return garbage.
+    // Below the bound nothing can have overflowed; above it (corrections of ~1e308), look.
+    let safe = *bound < f64::MAX / 2.0; // false for NaN too
+    if !safe && !out.iter().all(|v| v.is_finite()) {
+        let (k, &v) = out
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !v.is_finite())
+            .expect("a value is not finite");
         return Err(Error::NonFinite {
             what: format!("extrapolated waypoint {}, joint {}", k / dof, k % dof),
             value: v,
         });
     }
     Ok(xibar)
+}
+
+/// out[t, :] += weights[t] * change for a row-major n x D `out`, with D known at compile time
+/// for the common arms (6 and 7 joints) so that the row loop unrolls.
+fn add_outer<const D: usize>(out: &mut [f64], weights: &[f64], change: &[f64]) {
+    let change: &[f64; D] = change.try_into().expect("change has D values");
+    for (row, &w) in out.chunks_exact_mut(D).zip(weights) {
+        let row: &mut [f64; D] = row.try_into().expect("rows have D values");
+        for k in 0..D {
+            row[k] += w * change[k];
+        }
+    }
+}
+
+/// [`add_outer`] for any joint count.
+fn add_outer_any(out: &mut [f64], weights: &[f64], change: &[f64]) {
+    for (row, &w) in out.chunks_exact_mut(change.len()).zip(weights) {
+        for (x, d) in row.iter_mut().zip(change) {
+            *x += w * d;
+        }
+    }
 }
 
 /// How `norm` spreads a unit correction at waypoint `at` over a trajectory of `n` waypoints:
@@ -82,5 +119,10 @@ pub fn propagation<N: InnerProduct + ?Sized>(
     goal: Goal,
 ) -> Result<Vec<f64>> {
     let constraints = crate::constraints::Constraints::new(n, &[at], goal)?;
-    Ok(norm.influence(&constraints)?.column(0).iter().copied().collect())
+    Ok(norm
+        .influence(&constraints)?
+        .column(0)
+        .iter()
+        .copied()
+        .collect())
 }

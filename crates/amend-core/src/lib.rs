@@ -31,6 +31,7 @@
 
 mod banded;
 mod constraints;
+mod double_double;
 mod error;
 mod extrapolate;
 mod learner;

@@ -17,12 +17,21 @@ use crate::error::{Error, Result, check_finite};
 /// assert_eq!(xi.len(), 5);
 /// assert_eq!(xi.waypoint(2), &[0.5, 1.0]);
 /// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(try_from = "TrajectoryJson", into = "TrajectoryJson")]
 pub struct Trajectory {
     n: usize,
     dof: usize,
     data: Vec<f64>,
+    /// An upper bound on every |value|, kept so that updates can rule out overflow without
+    /// scanning the values again.
+    bound: f64,
+}
+
+impl PartialEq for Trajectory {
+    fn eq(&self, other: &Self) -> bool {
+        self.n == other.n && self.dof == other.dof && self.data == other.data
+    }
 }
 
 /// The wire form: `{"waypoints": [[q_0...], [q_1...], ...]}`.
@@ -81,12 +90,17 @@ impl Trajectory {
                 expected: dof,
             });
         }
+        let mut bound = 0.0f64;
         for (k, &value) in data.iter().enumerate() {
-            check_finite(value, || {
-                format!("waypoint {}, joint {}", k / dof, k % dof)
-            })?;
+            check_finite(value, || format!("waypoint {}, joint {}", k / dof, k % dof))?;
+            bound = bound.max(value.abs());
         }
-        Ok(Self { n, dof, data })
+        Ok(Self {
+            n,
+            dof,
+            data,
+            bound,
+        })
     }
 
     /// The straight line in joint space from `start` to `goal` with `n` evenly spaced waypoints.
@@ -173,6 +187,7 @@ impl Trajectory {
         }
         for (j, &v) in q.iter().enumerate() {
             check_finite(v, || format!("waypoint {t}, joint {j}"))?;
+            self.bound = self.bound.max(v.abs());
         }
         self.data[t * self.dof..(t + 1) * self.dof].copy_from_slice(q);
         Ok(())
@@ -183,13 +198,10 @@ impl Trajectory {
         self.waypoints().map(<[f64]>::to_vec).collect()
     }
 
-    /// Adds `delta` (same layout as [`Trajectory::as_flat`]) in place. Crate-internal: callers
-    /// guarantee `delta` is finite and of the right length.
-    pub(crate) fn add_flat(&mut self, delta: &[f64]) {
-        debug_assert_eq!(delta.len(), self.data.len());
-        for (x, d) in self.data.iter_mut().zip(delta) {
-            *x += d;
-        }
+    /// All values, mutable, and the magnitude bound the caller must keep true. Crate-internal:
+    /// callers keep the values finite.
+    pub(crate) fn as_flat_mut(&mut self) -> (&mut [f64], &mut f64) {
+        (&mut self.data, &mut self.bound)
     }
 
     /// The largest absolute joint value difference to `other`, or infinity if the shapes differ.
@@ -226,7 +238,10 @@ mod tests {
         );
 
         let err = Trajectory::new(vec![vec![0.0], vec![f64::NAN], vec![1.0]]).unwrap_err();
-        assert!(err.to_string().contains("waypoint 1, joint 0 is NaN"), "{err}");
+        assert!(
+            err.to_string().contains("waypoint 1, joint 0 is NaN"),
+            "{err}"
+        );
 
         let err = Trajectory::new(vec![vec![], vec![], vec![]]).unwrap_err();
         assert_eq!(err, Error::NoJoints);
@@ -239,8 +254,8 @@ mod tests {
         assert_eq!(text, r#"{"waypoints":[[0.0,1.0],[1.0,2.0],[2.0,3.0]]}"#);
         let back: Trajectory = serde_json::from_str(&text).unwrap();
         assert_eq!(back, xi);
-        let err = serde_json::from_str::<Trajectory>(r#"{"waypoints":[[0],[1],[2]],"x":1}"#)
-            .unwrap_err();
+        let err =
+            serde_json::from_str::<Trajectory>(r#"{"waypoints":[[0],[1],[2]],"x":1}"#).unwrap_err();
         assert!(err.to_string().contains("unknown field `x`"), "{err}");
         let err = serde_json::from_str::<Trajectory>(r#"{"waypoints":[[0],[1]]}"#).unwrap_err();
         assert!(err.to_string().contains("at least 3 waypoints"), "{err}");

@@ -61,7 +61,9 @@ pub enum ExactForm {
 }
 
 fn to_exact(m: &DMatrix<f64>) -> Vec<Vec<Q>> {
-    (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| q(m[(i, j)])).collect()).collect()
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| q(m[(i, j)])).collect())
+        .collect()
 }
 
 /// The norm in the form it is defined in.
@@ -97,7 +99,11 @@ pub fn kkt_reference(
     let dof = xi.dof();
     let mut pinned: Vec<(usize, Vec<f64>)> = vec![(0, vec![0.0; dof])];
     for c in corrections {
-        let d = c.q.iter().zip(xi.waypoint(c.index)).map(|(t, x)| t - x).collect();
+        let d =
+            c.q.iter()
+                .zip(xi.waypoint(c.index))
+                .map(|(t, x)| t - x)
+                .collect();
         pinned.push((c.index, d));
     }
     if goal == Goal::Fixed {

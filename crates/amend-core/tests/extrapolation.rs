@@ -13,10 +13,18 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn built_in_norms() -> Vec<Norm> {
-    ["euclidean", "velocity", "acceleration", "jerk", "rbf:1", "rbf:3", "rbf:5"]
-        .iter()
-        .map(|s| s.parse().unwrap())
-        .collect()
+    [
+        "euclidean",
+        "velocity",
+        "acceleration",
+        "jerk",
+        "rbf:1",
+        "rbf:3",
+        "rbf:5",
+    ]
+    .iter()
+    .map(|s| s.parse().unwrap())
+    .collect()
 }
 
 /// A custom metric (a random SPD matrix) and a custom kernel (its inverse) for `n` waypoints.
@@ -27,7 +35,8 @@ fn custom_norms(n: usize, rng: &mut ChaCha8Rng) -> Vec<Norm> {
     let mut a = vec![vec![0.0; n]; n];
     for i in 0..n {
         for j in 0..n {
-            a[i][j] = (0..n).map(|k| b[i][k] * b[j][k]).sum::<f64>() + if i == j { 0.5 } else { 0.0 };
+            a[i][j] =
+                (0..n).map(|k| b[i][k] * b[j][k]).sum::<f64>() + if i == j { 0.5 } else { 0.0 };
         }
     }
     let metric = CustomMetric::from_rows(a.clone()).unwrap();
@@ -68,7 +77,11 @@ fn random_corrections(
     indices
         .into_iter()
         .map(|t| {
-            let q = xi.waypoint(t).iter().map(|v| v + rng.random_range(-1.0..1.0)).collect();
+            let q = xi
+                .waypoint(t)
+                .iter()
+                .map(|v| v + rng.random_range(-1.0..1.0))
+                .collect();
             Correction::new(t, q)
         })
         .collect()
@@ -125,7 +138,10 @@ fn kernels_agree_with_the_kkt_system_in_the_metric() {
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let mut checked = 0;
     for n in [7, 9] {
-        let mut norms: Vec<Norm> = ["rbf:1", "rbf:3", "rbf:5"].iter().map(|s| s.parse().unwrap()).collect();
+        let mut norms: Vec<Norm> = ["rbf:1", "rbf:3", "rbf:5"]
+            .iter()
+            .map(|s| s.parse().unwrap())
+            .collect();
         norms.push(custom_norms(n, &mut rng).pop().unwrap());
         for norm in &norms {
             let metric = ExactForm::Metric(exact_metric(norm, n));
@@ -160,7 +176,14 @@ fn refuses_kernel_systems_it_cannot_solve_accurately() {
 
 /// Strategy: a norm name, n, dof, goal and a seed for the rest.
 fn case() -> impl Strategy<Value = (usize, usize, usize, bool, usize, u64)> {
-    (0usize..7, 3usize..40, 1usize..8, any::<bool>(), 1usize..4, any::<u64>())
+    (
+        0usize..7,
+        3usize..40,
+        1usize..8,
+        any::<bool>(),
+        1usize..4,
+        any::<u64>(),
+    )
 }
 
 proptest! {
@@ -263,7 +286,9 @@ fn wide_kernels_are_minimal_in_exact_arithmetic() {
             (0..n)
                 .map(|t| {
                     (0..2)
-                        .map(|j| xibar.waypoint(t)[j] - xi.waypoint(t)[j] + p.map_or(0.0, |p| p[t][j]))
+                        .map(|j| {
+                            xibar.waypoint(t)[j] - xi.waypoint(t)[j] + p.map_or(0.0, |p| p[t][j])
+                        })
                         .collect()
                 })
                 .collect()
@@ -273,7 +298,13 @@ fn wide_kernels_are_minimal_in_exact_arithmetic() {
             let p: Vec<Vec<f64>> = (0..n)
                 .map(|t| {
                     (0..2)
-                        .map(|_| if [0, 6, n - 1].contains(&t) { 0.0 } else { rng.random_range(-0.01..0.01) })
+                        .map(|_| {
+                            if [0, 6, n - 1].contains(&t) {
+                                0.0
+                            } else {
+                                rng.random_range(-0.01..0.01)
+                            }
+                        })
                         .collect()
                 })
                 .collect();
@@ -328,7 +359,10 @@ fn rbf_profiles_are_gaussian_bumps_widening_with_sigma() {
         let p = propagation(&Norm::rbf(sigma).unwrap(), n, at, Goal::Fixed).unwrap();
         for (t, &v) in p.iter().enumerate() {
             let bump = (-((t as f64 - at as f64).powi(2)) / (2.0 * sigma * sigma)).exp();
-            assert!((v - bump).abs() < 1e-9, "sigma {sigma}, t {t}: {v} vs {bump}");
+            assert!(
+                (v - bump).abs() < 1e-9,
+                "sigma {sigma}, t {t}: {v} vs {bump}"
+            );
         }
         for t in at..n - 1 {
             assert!(p[t + 1] <= p[t], "sigma {sigma}: not decreasing at {t}");
@@ -345,7 +379,44 @@ fn higher_orders_propagate_smoothly_and_wider_than_velocity_near_the_correction(
     for name in ["acceleration", "jerk"] {
         let p = propagation(&name.parse::<Norm>().unwrap(), n, 20, Goal::Fixed).unwrap();
         // A smooth peak: the neighbours move almost as much as the corrected waypoint.
-        assert!(p[19] > velocity[19] && p[21] > velocity[21], "{name}: {:?}", &p[18..23]);
-        assert!((p[19] - p[21]).abs() < 1e-12, "{name} is symmetric about the middle");
+        assert!(
+            p[19] > velocity[19] && p[21] > velocity[21],
+            "{name}: {:?}",
+            &p[18..23]
+        );
+        assert!(
+            (p[19] - p[21]).abs() < 1e-12,
+            "{name} is symmetric about the middle"
+        );
+    }
+}
+
+/// Orders 2 and 3 square an ill-conditioned difference matrix; at a hundred waypoints and more
+/// f64 alone would be off by up to 1e-7 here (see the double-double note in the norm's docs).
+#[test]
+fn finite_differences_stay_exact_at_many_waypoints() {
+    let n = 121;
+    for name in ["velocity", "acceleration", "jerk"] {
+        let norm: Norm = name.parse().unwrap();
+        let form = exact_form(&norm, n);
+        let xi = Trajectory::new((0..n).map(|t| vec![(t as f64 * 0.1).sin()]).collect()).unwrap();
+        let cases = [
+            vec![Correction::new(1, vec![1.0])],
+            vec![Correction::new(60, vec![-1.0])],
+            vec![
+                Correction::new(2, vec![1.0]),
+                Correction::new(n - 3, vec![0.5]),
+            ],
+        ];
+        for corrections in &cases {
+            let ours = extrapolate(&xi, corrections, &norm, Goal::Fixed).unwrap();
+            let reference = kkt_reference(&form, &xi, corrections, Goal::Fixed);
+            let error = ours.max_abs_diff(&reference);
+            assert!(
+                error <= 1e-12,
+                "{name}, corrections at {:?}: off by {error:e}",
+                corrections.iter().map(|c| c.index).collect::<Vec<_>>()
+            );
+        }
     }
 }

@@ -1,1 +1,47 @@
-fn main() {}
+//! `amend`: the command-line face of the amend libraries. It parses arguments, calls the
+//! libraries and prints; all the work is in the crates.
+
+mod commands;
+mod machine;
+mod timing;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Learn what a person wants from their corrections to a robot's motion.
+///
+/// Implements "Learning from Extrapolated Corrections" (Zhang and Dragan, ICRA 2019): a person
+/// corrects one waypoint of a planned trajectory, the robot extrapolates the trajectory the
+/// person intended under an inner product (Euclidean, finite differences, Gaussian kernel),
+/// updates the weights of its cost, and replans.
+#[derive(Debug, Parser)]
+#[command(name = "amend", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    Extrapolate(commands::extrapolate::Args),
+    Propagation(commands::propagation::Args),
+    #[command(subcommand)]
+    Bench(commands::bench::Bench),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Extrapolate(args) => commands::extrapolate::run(args),
+        Command::Propagation(args) => commands::propagation::run(args),
+        Command::Bench(bench) => commands::bench::run(bench),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -162,7 +162,10 @@ impl Learner for GradientLearner {
                 .zip(scales)
                 .map(|(d, s)| (d / s).abs())
                 .enumerate()
-                .fold((0, -1.0), |best, (k, v)| if v > best.1 { (k, v) } else { best })
+                .fold(
+                    (0, -1.0),
+                    |best, (k, v)| if v > best.1 { (k, v) } else { best },
+                )
                 .0;
             for (k, s) in step.iter_mut().enumerate() {
                 if k != chosen {
@@ -177,7 +180,12 @@ impl Learner for GradientLearner {
                 *w = w.clamp(bounds[k].0, bounds[k].1);
             }
         }
-        Ok(self.weights.iter().zip(&before).map(|(a, b)| a - b).collect())
+        Ok(self
+            .weights
+            .iter()
+            .zip(&before)
+            .map(|(a, b)| a - b)
+            .collect())
     }
 }
 
@@ -215,24 +223,34 @@ mod tests {
             })
             .unwrap();
         // Raw change is larger on feature 0, but normalised it is larger on feature 1.
-        l.observe(&Observation::new(&[0.0, 0.0], &[0.5, 0.1])).unwrap();
+        l.observe(&Observation::new(&[0.0, 0.0], &[0.5, 0.1]))
+            .unwrap();
         assert_eq!(l.weights(), &[0.0, -0.1]);
     }
 
     #[test]
     fn refuses_bad_settings_and_observations() {
         let err = GradientLearner::new(2, 0.0).unwrap_err().to_string();
-        assert!(err.contains("learning rate beta is 0, expected a finite number > 0"), "{err}");
+        assert!(
+            err.contains("learning rate beta is 0, expected a finite number > 0"),
+            "{err}"
+        );
         let l = GradientLearner::new(2, 1.0).unwrap();
         let err = l.clone().with_gains(&[1.0]).unwrap_err().to_string();
         assert!(err.contains("gains has 1 entries, expected 2"), "{err}");
         let err = l.clone().with_gains(&[1.0, -1.0]).unwrap_err().to_string();
         assert!(err.contains("gain of feature 1 is -1"), "{err}");
-        let err = l.clone().with_bounds(&[(0.0, 1.0), (2.0, 1.0)]).unwrap_err().to_string();
+        let err = l
+            .clone()
+            .with_bounds(&[(0.0, 1.0), (2.0, 1.0)])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("bounds of feature 1"), "{err}");
         let err = l
             .clone()
-            .with_rule(UpdateRule::Max { scales: vec![1.0, 0.0] })
+            .with_rule(UpdateRule::Max {
+                scales: vec![1.0, 0.0],
+            })
             .unwrap_err()
             .to_string();
         assert!(err.contains("scale of feature 1 is 0"), "{err}");
@@ -242,8 +260,18 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("phi(corrected) feature 1 is NaN"), "{err}");
-        let err = l.observe(&Observation::new(&[0.0], &[0.0, 1.0])).unwrap_err().to_string();
-        assert!(err.contains("phi(planned) has 1 entries, expected 2"), "{err}");
-        assert_eq!(l.weights(), &[0.0, 0.0], "a refused observation changes nothing");
+        let err = l
+            .observe(&Observation::new(&[0.0], &[0.0, 1.0]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("phi(planned) has 1 entries, expected 2"),
+            "{err}"
+        );
+        assert_eq!(
+            l.weights(),
+            &[0.0, 0.0],
+            "a refused observation changes nothing"
+        );
     }
 }

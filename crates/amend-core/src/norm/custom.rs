@@ -5,7 +5,7 @@ use std::sync::Mutex;
 
 use nalgebra::{Cholesky, DMatrix, Dyn};
 
-use super::kernel_solve::kernel_influence;
+use super::kernel_solve::{Kernel, kernel_influence};
 use super::{DenseForm, InnerProduct};
 use crate::constraints::Constraints;
 use crate::error::{Error, Result};
@@ -58,7 +58,8 @@ fn checked_spd(role: &'static str, rows: Vec<Vec<f64>>) -> Result<DMatrix<f64>> 
     let min_eigenvalue = eigenvalues.min();
     let max_eigenvalue = eigenvalues.max();
     let threshold = size as f64 * f64::EPSILON * max_eigenvalue.abs();
-    if !(min_eigenvalue > threshold) {
+    let definite = min_eigenvalue > threshold; // false for NaN too
+    if !definite {
         return Err(Error::MatrixNotPositiveDefinite {
             role,
             min_eigenvalue,
@@ -87,8 +88,11 @@ fn check_size(role: &'static str, size: usize, constraints: &Constraints) -> Res
 #[derive(Debug)]
 pub struct CustomMetric {
     a: DMatrix<f64>,
-    cache: Mutex<Option<(Vec<usize>, Cholesky<f64, Dyn>)>>,
+    cache: Mutex<Option<FactorOfFree>>,
 }
+
+/// The pinned set S and the Cholesky factor of A[F, F] for its complement.
+type FactorOfFree = (Vec<usize>, Cholesky<f64, Dyn>);
 
 impl CustomMetric {
     /// Checks `rows` (n x n, symmetric, positive definite) and takes it as the metric A.
@@ -113,8 +117,13 @@ impl InnerProduct for CustomMetric {
     fn influence(&self, constraints: &Constraints) -> Result<DMatrix<f64>> {
         check_size("A", self.n(), constraints)?;
         let free: Vec<usize> = constraints.free().collect();
-        let mut cache = self.cache.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        let stale = cache.as_ref().is_none_or(|(fixed, _)| fixed != constraints.fixed());
+        let mut cache = self
+            .cache
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        let stale = cache
+            .as_ref()
+            .is_none_or(|(fixed, _)| fixed != constraints.fixed());
         if stale {
             let a_ff = DMatrix::from_fn(free.len(), free.len(), |i, j| self.a[(free[i], free[j])]);
             // A principal submatrix of an SPD matrix is SPD; checked_spd vetted A.
@@ -173,6 +182,18 @@ impl CustomKernel {
     }
 }
 
+impl Kernel for CustomKernel {
+    fn entry(&self, i: usize, j: usize) -> f64 {
+        self.g[(i, j)]
+    }
+
+    fn add_column(&self, j: usize, w: f64, out: &mut [f64]) {
+        for (o, g) in out.iter_mut().zip(self.g.column(j).iter()) {
+            *o += w * g;
+        }
+    }
+}
+
 impl InnerProduct for CustomKernel {
     fn label(&self) -> String {
         "custom-kernel".into()
@@ -184,7 +205,7 @@ impl InnerProduct for CustomKernel {
             constraints,
             || self.label(),
             "the kernel's rows for these waypoints are nearly linearly dependent; correct fewer or farther-apart waypoints",
-            |i, j| self.g[(i, j)],
+            self,
         )
     }
 
@@ -213,37 +234,69 @@ mod tests {
         let err = CustomMetric::from_rows(rows(&[&[1.0, 0.0, 0.0], &[0.0, 1.0], &[0.0, 0.0, 1.0]]))
             .unwrap_err()
             .to_string();
-        assert!(err.contains("not square: 3 rows, row 1 has 2 entries"), "{err}");
+        assert!(
+            err.contains("not square: 3 rows, row 1 has 2 entries"),
+            "{err}"
+        );
 
-        let err = CustomMetric::from_rows(rows(&[&[2.0, 1.0, 0.0], &[0.5, 2.0, 0.0], &[0.0, 0.0, 2.0]]))
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("not symmetric: entry (1, 0) is 0.5 but (0, 1) is 1"), "{err}");
+        let err = CustomMetric::from_rows(rows(&[
+            &[2.0, 1.0, 0.0],
+            &[0.5, 2.0, 0.0],
+            &[0.0, 0.0, 2.0],
+        ]))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("not symmetric: entry (1, 0) is 0.5 but (0, 1) is 1"),
+            "{err}"
+        );
 
-        let err = CustomKernel::from_rows(rows(&[&[1.0, 2.0, 0.0], &[2.0, 1.0, 0.0], &[0.0, 0.0, 1.0]]))
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("custom kernel matrix is not positive definite"), "{err}");
+        let err = CustomKernel::from_rows(rows(&[
+            &[1.0, 2.0, 0.0],
+            &[2.0, 1.0, 0.0],
+            &[0.0, 0.0, 1.0],
+        ]))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("custom kernel matrix is not positive definite"),
+            "{err}"
+        );
         assert!(err.contains("-1e0"), "{err}");
 
-        let err = CustomKernel::from_rows(rows(&[&[1.0, 0.0, 0.0], &[0.0, f64::NAN, 0.0], &[0.0, 0.0, 1.0]]))
-            .unwrap_err()
-            .to_string();
+        let err = CustomKernel::from_rows(rows(&[
+            &[1.0, 0.0, 0.0],
+            &[0.0, f64::NAN, 0.0],
+            &[0.0, 0.0, 1.0],
+        ]))
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("entry (1, 1) is NaN"), "{err}");
 
         // Singular to working precision: rejected even though no eigenvalue is negative.
-        let err = CustomMetric::from_rows(rows(&[&[1.0, 1.0, 0.0], &[1.0, 1.0, 0.0], &[0.0, 0.0, 1.0]]))
-            .unwrap_err()
-            .to_string();
+        let err = CustomMetric::from_rows(rows(&[
+            &[1.0, 1.0, 0.0],
+            &[1.0, 1.0, 0.0],
+            &[0.0, 0.0, 1.0],
+        ]))
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("not positive definite"), "{err}");
     }
 
     #[test]
     fn refuses_wrong_size() {
-        let metric = CustomMetric::from_rows(rows(&[&[2.0, 0.0, 0.0], &[0.0, 2.0, 0.0], &[0.0, 0.0, 2.0]]))
-            .unwrap();
+        let metric = CustomMetric::from_rows(rows(&[
+            &[2.0, 0.0, 0.0],
+            &[0.0, 2.0, 0.0],
+            &[0.0, 0.0, 2.0],
+        ]))
+        .unwrap();
         let constraints = Constraints::new(5, &[2], crate::Goal::Fixed).unwrap();
         let err = metric.influence(&constraints).unwrap_err().to_string();
-        assert!(err.contains("is 3 x 3, but the trajectory has 5 waypoints"), "{err}");
+        assert!(
+            err.contains("is 3 x 3, but the trajectory has 5 waypoints"),
+            "{err}"
+        );
     }
 }

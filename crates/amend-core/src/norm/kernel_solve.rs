@@ -10,25 +10,42 @@ use crate::error::{Error, Result};
 /// the extrapolation could exceed about 1e-10 (condition times machine epsilon).
 pub(crate) const CONDITION_LIMIT: f64 = 1e6;
 
+/// A kernel that can hand out its entries and add multiples of its columns.
+pub(crate) trait Kernel {
+    /// G[i, j].
+    fn entry(&self, i: usize, j: usize) -> f64;
+    /// out[t] += w * G[t, j] for every t.
+    fn add_column(&self, j: usize, w: f64, out: &mut [f64]);
+}
+
 fn norm1(m: &DMatrix<f64>) -> f64 {
     m.column_iter()
         .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
         .fold(0.0, f64::max)
 }
 
-/// The influence matrix for kernel `g(i, j)`, refusing ill-conditioned pinned sets.
+/// The influence matrix for kernel `g`, refusing ill-conditioned pinned sets.
 pub(crate) fn kernel_influence(
     constraints: &Constraints,
     label: impl FnOnce() -> String,
     hint: &str,
-    g: impl Fn(usize, usize) -> f64,
+    g: &impl Kernel,
 ) -> Result<DMatrix<f64>> {
     let fixed = constraints.fixed();
     let s = fixed.len();
-    let g_ss = DMatrix::from_fn(s, s, |a, b| g(fixed[a], fixed[b]));
+    let g_ss = DMatrix::from_fn(s, s, |a, b| g.entry(fixed[a], fixed[b]));
     let norm = norm1(&g_ss);
-    let inverse = g_ss.cholesky().map(|c| c.inverse());
-    let condition = inverse.as_ref().map_or(f64::INFINITY, |inv| norm * norm1(inv));
+    // One correction pins 2 or 3 waypoints: nalgebra inverts those in closed form, which is
+    // fast and as accurate as Cholesky at these sizes. Larger systems go through Cholesky,
+    // which stays accurate up to the condition limit where a 4 x 4 cofactor formula does not.
+    let inverse = if s <= 3 {
+        g_ss.try_inverse()
+    } else {
+        g_ss.cholesky().map(|c| c.inverse())
+    };
+    let condition = inverse
+        .as_ref()
+        .map_or(f64::INFINITY, |inv| norm * norm1(inv));
     let inverse = match inverse {
         Some(inv) if condition <= CONDITION_LIMIT => inv,
         _ => {
@@ -45,18 +62,15 @@ pub(crate) fn kernel_influence(
     let n = constraints.n();
     let corrected = constraints.corrected();
     let mut p = DMatrix::zeros(n, corrected.len());
-    for (j, &slot) in constraints.corrected_slots().iter().enumerate() {
-        let w = inverse.column(slot);
-        let mut column = p.column_mut(j);
-        let mut next_fixed = 0;
-        for t in 0..n {
-            if next_fixed < s && fixed[next_fixed] == t {
-                // Pinned rows are exact: the corrected waypoint moves by 1, the rest not at all.
-                column[t] = if next_fixed == slot { 1.0 } else { 0.0 };
-                next_fixed += 1;
-            } else {
-                column[t] = fixed.iter().zip(w.iter()).map(|(&f, &wk)| g(t, f) * wk).sum();
-            }
+    for j in 0..corrected.len() {
+        let slot = constraints.corrected_slot(j);
+        let column = &mut p.as_mut_slice()[j * n..(j + 1) * n];
+        for (&f, &w) in fixed.iter().zip(inverse.column(slot).iter()) {
+            g.add_column(f, w, column);
+        }
+        // Pinned rows are exact: the corrected waypoint moves by 1, the others not at all.
+        for (k, &f) in fixed.iter().enumerate() {
+            column[f] = if k == slot { 1.0 } else { 0.0 };
         }
     }
     Ok(p)

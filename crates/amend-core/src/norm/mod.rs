@@ -126,7 +126,9 @@ impl FromStr for Norm {
     type Err = Error;
     /// Parses `euclidean`, `velocity`, `acceleration`, `jerk` or `rbf:SIGMA`.
     fn from_str(s: &str) -> Result<Self> {
-        let unknown = || Error::UnknownNorm { given: s.to_string() };
+        let unknown = || Error::UnknownNorm {
+            given: s.to_string(),
+        };
         match s.trim() {
             "euclidean" => Ok(Norm::euclidean()),
             "velocity" => Ok(Norm::velocity()),
@@ -160,7 +162,14 @@ mod tests {
 
     #[test]
     fn parse_and_display() {
-        for name in ["euclidean", "velocity", "acceleration", "jerk", "rbf:1", "rbf:2.5"] {
+        for name in [
+            "euclidean",
+            "velocity",
+            "acceleration",
+            "jerk",
+            "rbf:1",
+            "rbf:2.5",
+        ] {
             let norm: Norm = name.parse().unwrap();
             assert_eq!(norm.to_string(), name);
         }

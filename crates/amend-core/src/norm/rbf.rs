@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use nalgebra::DMatrix;
 
-use super::kernel_solve::kernel_influence;
+use super::kernel_solve::{Kernel, kernel_influence};
 use super::{DenseForm, InnerProduct};
 use crate::constraints::Constraints;
 use crate::error::{Error, Result};
@@ -22,6 +22,8 @@ const MAX_TABLE: usize = 4096;
 pub struct Rbf {
     sigma: f64,
     table: Arc<[f64]>,
+    /// Whether the kernel is 0 at every distance past the table.
+    complete: bool,
 }
 
 impl Rbf {
@@ -30,11 +32,24 @@ impl Rbf {
         if !(sigma.is_finite() && sigma > 0.0) {
             return Err(Error::InvalidSigma { sigma });
         }
-        // exp(-x) is exactly 0 in f64 for x > 745.2; no need to tabulate further.
-        let reach = (sigma * (2.0f64 * 746.0).sqrt()).ceil() as usize + 1;
+        // Entries below the smallest normal f64 (exp(-708.4)) are taken as 0: they are 1e-292
+        // times the diagonal, and subnormal arithmetic is a hundred times slower.
+        let mut reach = ((sigma * (2.0f64 * 708.4).sqrt()).ceil() as usize).min(MAX_TABLE + 1);
+        // The first distance where the kernel is 0 (the estimate above is off by at most one).
+        while reach > 1 && Self::formula(sigma, reach - 1) == 0.0 {
+            reach -= 1;
+        }
+        while reach <= MAX_TABLE && Self::formula(sigma, reach) != 0.0 {
+            reach += 1;
+        }
         let len = reach.clamp(2, MAX_TABLE);
-        let table = (0..len).map(|d| Self::formula(sigma, d)).collect();
-        Ok(Self { sigma, table })
+        let table: Arc<[f64]> = (0..len).map(|d| Self::formula(sigma, d)).collect();
+        debug_assert!(table.iter().all(|v| v.is_normal()));
+        Ok(Self {
+            sigma,
+            table,
+            complete: len == reach || Self::formula(sigma, len) == 0.0,
+        })
     }
 
     /// The width sigma, in waypoints.
@@ -42,9 +57,11 @@ impl Rbf {
         self.sigma
     }
 
+    /// exp(-d^2 / (2 sigma^2)), flushed to 0 below the smallest normal f64.
     fn formula(sigma: f64, distance: usize) -> f64 {
         let d = distance as f64;
-        (-(d * d) / (2.0 * sigma * sigma)).exp()
+        let g = (-(d * d) / (2.0 * sigma * sigma)).exp();
+        if g < f64::MIN_POSITIVE { 0.0 } else { g }
     }
 
     /// G[i, j].
@@ -52,7 +69,41 @@ impl Rbf {
         let d = i.abs_diff(j);
         match self.table.get(d) {
             Some(&v) => v,
+            None if self.complete => 0.0,
             None => Self::formula(self.sigma, d),
+        }
+    }
+}
+
+impl Kernel for Rbf {
+    fn entry(&self, i: usize, j: usize) -> f64 {
+        self.kernel(i, j)
+    }
+
+    fn add_column(&self, j: usize, w: f64, out: &mut [f64]) {
+        if w == 0.0 {
+            return;
+        }
+        // G[t, j] = table[|t - j|]: read the table forwards after j and backwards before it.
+        // Terms w * G below the smallest normal f64 are dropped: they are 1e-292 of the answer
+        // and would otherwise run through slow subnormal arithmetic.
+        let floor = f64::MIN_POSITIVE / w.abs();
+        let reach = self.table.partition_point(|&g| g >= floor);
+        let table = &self.table[..reach];
+        let (before, after) = out.split_at_mut(j);
+        for (o, g) in after.iter_mut().zip(table) {
+            *o += w * g;
+        }
+        for (o, g) in before.iter_mut().rev().zip(table.iter().skip(1)) {
+            *o += w * g;
+        }
+        if !self.complete && reach == self.table.len() {
+            for (t, o) in out.iter_mut().enumerate() {
+                let d = t.abs_diff(j);
+                if d >= reach {
+                    *o += w * Self::formula(self.sigma, d);
+                }
+            }
         }
     }
 }
@@ -80,7 +131,7 @@ impl InnerProduct for Rbf {
             || self.label(),
             "corrections this close to each other or to a fixed end are nearly indistinguishable under this kernel; \
              use a smaller sigma, correct fewer or farther-apart waypoints, or a finite-difference norm such as velocity",
-            |i, j| self.kernel(i, j),
+            self,
         )
     }
 
@@ -99,8 +150,13 @@ mod tests {
     fn table_matches_formula() {
         for sigma in [0.3, 1.0, 3.0, 5.0, 40.0] {
             let rbf = Rbf::new(sigma).unwrap();
-            for d in [0, 1, 2, 7, 30, 200, 5000] {
-                let expected = (-((d * d) as f64) / (2.0 * sigma * sigma)).exp();
+            for d in [0, 1, 2, 7, 30, 38, 39, 40, 41, 200, 5000, 200_000] {
+                let exact = (-((d * d) as f64) / (2.0 * sigma * sigma)).exp();
+                let expected = if exact < f64::MIN_POSITIVE {
+                    0.0
+                } else {
+                    exact
+                };
                 assert_eq!(rbf.kernel(0, d), expected, "sigma {sigma}, d {d}");
                 assert_eq!(rbf.kernel(d, 0), expected);
             }

@@ -1,0 +1,18 @@
+//! `amend bench ...`: this machine's numbers, each against a baseline measured in the same run.
+
+pub mod extrapolate;
+
+use anyhow::Result;
+
+/// Benchmarks (run them on a release build: `cargo run --release -- bench ...`).
+#[derive(Debug, clap::Subcommand)]
+pub enum Bench {
+    Extrapolate(extrapolate::Args),
+}
+
+/// Runs the chosen benchmark.
+pub fn run(bench: Bench) -> Result<()> {
+    match bench {
+        Bench::Extrapolate(args) => extrapolate::run(args),
+    }
+}

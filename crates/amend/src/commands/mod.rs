@@ -1,0 +1,20 @@
+//! One module per subcommand.
+
+pub mod bench;
+pub mod extrapolate;
+pub mod norm_arg;
+pub mod propagation;
+
+use std::io::Write;
+
+/// Writes `text` to stdout in one piece, after all work is done, so a failure never leaves
+/// half an answer on stdout.
+pub fn print_all(text: &str) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())?;
+    if !text.ends_with('\n') {
+        out.write_all(b"\n")?;
+    }
+    out.flush()?;
+    Ok(())
+}
