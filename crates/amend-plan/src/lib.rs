@@ -1,1 +1,114 @@
-//! amend-plan
+//! Trajectory optimisation of a learned cost: the planner of amend.
+//!
+//! The problem ([`Problem`]) is the one the paper's TrajOpt solves:
+//!
+//! ```text
+//! minimise    lambda * E(xi) + sum_k w_k phi_k(xi)       over the interior waypoints
+//! subject to  joint limits at every waypoint
+//!             signed distance of every link to every obstacle >= margin,
+//!             at the waypoints and between them
+//! ```
+//!
+//! with the start and goal fixed and E the efficiency term. Two solvers are provided
+//! ([`Method`]); [`plan`] runs one from an initial trajectory and [`plan_multistart`] keeps the
+//! best of several seeds.
+#![warn(missing_docs)]
+
+mod band;
+mod init;
+mod objective;
+mod problem;
+mod settings;
+mod solution;
+mod solver;
+
+use std::time::Instant;
+
+use amend_core::Trajectory;
+
+pub use init::{straight_line, via_point_seeds};
+pub use problem::{ConstraintRows, Problem};
+pub use settings::{Method, Settings};
+pub use solution::{Cost, Solution, Status};
+
+/// Plans from `init` (its length sets the number of waypoints; its first and last waypoints
+/// are replaced by the problem's start and goal, and every waypoint is clipped to the limits).
+///
+/// Never returns NaN: the trajectory of every [`Solution`] is finite, and its cost is
+/// recomputed from it.
+pub fn plan<P: Problem + ?Sized>(problem: &P, init: &Trajectory, settings: &Settings) -> Solution {
+    let clock = Instant::now();
+    let dof = problem.dof();
+    let n = init.len();
+    let dress = |status: Status, xi: Trajectory, iterations: usize| Solution {
+        cost: objective::cost_of(problem, &xi),
+        min_constraint: objective::min_constraint(problem, &xi),
+        status,
+        trajectory: xi,
+        iterations,
+        time: clock.elapsed(),
+    };
+    if let Err(why) = problem.check_endpoint(problem.start()) {
+        return dress(Status::InfeasibleStart(why), init.clone(), 0);
+    }
+    if let Err(why) = problem.check_endpoint(problem.goal()) {
+        return dress(Status::InfeasibleGoal(why), init.clone(), 0);
+    }
+    if init.dof() != dof {
+        let why = format!(
+            "the initial trajectory has {} joints, the problem {dof}",
+            init.dof()
+        );
+        return dress(Status::NumericalFailure(why), init.clone(), 0);
+    }
+
+    // The seed, with the problem's endpoints and within the limits.
+    let (lower, upper) = (problem.lower(), problem.upper());
+    let mut data = init.as_flat().to_vec();
+    data[..dof].copy_from_slice(problem.start());
+    data[(n - 1) * dof..].copy_from_slice(problem.goal());
+    for (k, v) in data.iter_mut().enumerate() {
+        *v = v.clamp(lower[k % dof], upper[k % dof]);
+    }
+    let seed = Trajectory::from_flat(n, dof, data).expect("clipping keeps values finite");
+
+    let outcome = match settings.method {
+        Method::PenaltyGaussNewton => solver::penalty_gauss_newton::solve(problem, &seed, settings),
+        Method::TrustRegionQp => solver::trust_region_qp::solve(problem, &seed, settings),
+    };
+    let xi = Trajectory::from_flat(n, dof, outcome.x).unwrap_or(seed);
+    dress(outcome.status, xi, outcome.iterations)
+}
+
+/// Plans from each seed and keeps the best: the lowest cost among successful plans, or if none
+/// succeeded, the one with the largest smallest constraint value. Iterations and time add up.
+pub fn plan_multistart<P: Problem + ?Sized>(
+    problem: &P,
+    seeds: &[Trajectory],
+    settings: &Settings,
+) -> Option<Solution> {
+    let clock = Instant::now();
+    let mut best: Option<Solution> = None;
+    let mut iterations = 0;
+    for seed in seeds {
+        let solution = plan(problem, seed, settings);
+        iterations += solution.iterations;
+        let better = match &best {
+            None => true,
+            Some(b) => match (solution.status.is_success(), b.status.is_success()) {
+                (true, false) => true,
+                (false, true) => false,
+                (true, true) => solution.cost.total < b.cost.total,
+                (false, false) => solution.min_constraint > b.min_constraint,
+            },
+        };
+        if better {
+            best = Some(solution);
+        }
+    }
+    best.map(|mut b| {
+        b.iterations = iterations;
+        b.time = clock.elapsed();
+        b
+    })
+}
