@@ -1,1 +1,21 @@
-//! amend-sim
+//! The paper's simulation study: the learning loop (Algorithm 1), simulated users, random
+//! environments, sweeps over them with results written as they finish, and the figures.
+#![warn(missing_docs)]
+
+pub mod config;
+mod error;
+pub mod experiment;
+pub mod figures;
+pub mod metrics;
+pub mod results;
+pub mod runner;
+mod seeds;
+pub mod sweep;
+pub mod task;
+pub mod user;
+
+pub use config::ExperimentConfig;
+pub use error::SimError;
+pub use runner::{IterationRecord, Learning, Observer, Reference, run};
+pub use task::{Planned, Task};
+pub use user::{SimulatedUser, UserModel};

@@ -1,0 +1,310 @@
+//! Experiment configurations (`experiments/*.toml`): every field, its meaning and its default.
+
+use amend_core::Norm;
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+use crate::user::UserModel;
+
+/// A simulation study. Every field has a default: an empty file is the paper's study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// Seeds every random choice (environments, true weights, noise). Default 2019.
+    pub seed: u64,
+    /// Waypoints per trajectory, n = T + 1. Default 21.
+    pub waypoints: usize,
+    /// Corrections per learning run, N. Default 10.
+    pub iterations: usize,
+    /// Random environments per (object types, instances) cell. Default 25, the paper's.
+    pub environments: usize,
+    /// Numbers of object types K (one proximity feature each). Default [1, 3, 5].
+    pub types: Vec<usize>,
+    /// Instances M of each type. Default [1, 2, 3].
+    pub instances: Vec<usize>,
+    /// Inner products compared. Default: the paper's euclidean, velocity, rbf:1, rbf:3,
+    /// rbf:5, plus acceleration.
+    pub norms: Vec<String>,
+    /// Simulated user models. Default ["largest"], the paper's.
+    pub users: Vec<UserModel>,
+    /// Standard deviation (radians) of Gaussian noise on every corrected joint. Default 0.
+    pub noise: f64,
+    /// True weights are drawn uniformly with magnitudes in [min, max] and random signs, with
+    /// both signs present when there are two or more types. Default [0.5, 2.0].
+    pub weight_magnitude: [f64; 2],
+    /// How beta is tuned per norm.
+    pub tuning: TuningConfig,
+    /// The planner.
+    pub planner: PlannerConfig,
+    /// The user-study analogue in the two study scenes.
+    pub study: StudyConfig,
+}
+
+/// beta is tuned per norm on environments separate from the evaluation ones.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TuningConfig {
+    /// Tuning environments per cell (seeds disjoint from the evaluation). Default 2.
+    pub environments: usize,
+    /// Smallest beta of the log-spaced grid. Default 0.01.
+    pub beta_min: f64,
+    /// Largest beta of the grid. Default 10.
+    pub beta_max: f64,
+    /// Grid points. Default 7 (half a decade apart).
+    pub beta_count: usize,
+}
+
+/// Planner settings for the study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// lambda, the fixed weight of the efficiency term. Default 1.
+    pub smoothness: f64,
+    /// Via-point seeds, besides the straight line, when planning the optimal trajectory.
+    /// Default 6.
+    pub restarts: usize,
+}
+
+/// The user-study analogue: the two study scenes, each learning run with a simulated user.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StudyConfig {
+    /// Whether to run it. Default true.
+    pub enabled: bool,
+    /// Norms compared, as in the paper's study. Default ["euclidean", "velocity"].
+    pub norms: Vec<String>,
+    /// Location instructions. Default ["largest", "anywhere"].
+    pub users: Vec<UserModel>,
+    /// Simulated participants per (scene, user) condition; they differ by their noise draws.
+    /// Default 6.
+    pub participants: usize,
+    /// Their correction noise (radians). Default 0.03.
+    pub noise: f64,
+    /// Corrections per norm, at most. Default 5, the paper's.
+    pub iterations: usize,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        Self {
+            seed: 2019,
+            waypoints: 21,
+            iterations: 10,
+            environments: 25,
+            types: vec![1, 3, 5],
+            instances: vec![1, 2, 3],
+            norms: [
+                "euclidean",
+                "velocity",
+                "acceleration",
+                "rbf:1",
+                "rbf:3",
+                "rbf:5",
+            ]
+            .map(String::from)
+            .to_vec(),
+            users: vec![UserModel::Largest],
+            noise: 0.0,
+            weight_magnitude: [0.5, 2.0],
+            tuning: TuningConfig::default(),
+            planner: PlannerConfig::default(),
+            study: StudyConfig::default(),
+        }
+    }
+}
+
+impl Default for TuningConfig {
+    fn default() -> Self {
+        Self {
+            environments: 2,
+            beta_min: 0.01,
+            beta_max: 10.0,
+            beta_count: 7,
+        }
+    }
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            smoothness: 1.0,
+            restarts: 6,
+        }
+    }
+}
+
+impl Default for StudyConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            norms: vec!["euclidean".into(), "velocity".into()],
+            users: vec![UserModel::Largest, UserModel::Anywhere],
+            participants: 6,
+            noise: 0.03,
+            iterations: 5,
+        }
+    }
+}
+
+impl TuningConfig {
+    /// The log-spaced grid of beta values.
+    pub fn betas(&self) -> Vec<f64> {
+        if self.beta_count == 1 {
+            return vec![self.beta_min];
+        }
+        let (lo, hi) = (self.beta_min.ln(), self.beta_max.ln());
+        (0..self.beta_count)
+            .map(|k| (lo + (hi - lo) * k as f64 / (self.beta_count - 1) as f64).exp())
+            .collect()
+    }
+}
+
+impl ExperimentConfig {
+    /// Parses and checks a config; `file` names it in errors.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, SimError> {
+        let config: Self = toml::from_str(text).map_err(|e| SimError::ConfigSyntax {
+            file: file.to_string(),
+            message: e.to_string(),
+        })?;
+        config.check(file)?;
+        Ok(config)
+    }
+
+    /// The norms, parsed.
+    pub fn parsed_norms(&self) -> Result<Vec<Norm>, SimError> {
+        self.norms.iter().map(|s| Ok(s.parse()?)).collect()
+    }
+
+    /// Checks every field's range.
+    pub fn check(&self, file: &str) -> Result<(), SimError> {
+        let bad = |field: &str, value: String, expected: &str| {
+            Err(SimError::Config {
+                file: file.to_string(),
+                field: field.to_string(),
+                value,
+                expected: expected.to_string(),
+            })
+        };
+        if self.waypoints < 3 {
+            return bad("waypoints", self.waypoints.to_string(), "at least 3");
+        }
+        if self.iterations == 0 {
+            return bad("iterations", "0".into(), "a positive count");
+        }
+        if self.environments == 0 {
+            return bad("environments", "0".into(), "a positive count");
+        }
+        for (field, list) in [("types", &self.types), ("instances", &self.instances)] {
+            if list.is_empty() {
+                return bad(field, "[]".into(), "a non-empty list of positive counts");
+            }
+            if let Some(v) = list.iter().find(|v| **v == 0) {
+                return bad(field, format!("{list:?} (contains {v})"), "positive counts");
+            }
+        }
+        if self.norms.is_empty() {
+            return bad("norms", "[]".into(), "a non-empty list of norms");
+        }
+        for norm in self.norms.iter().chain(&self.study.norms) {
+            if let Err(e) = norm.parse::<Norm>() {
+                return bad("norms", format!("'{norm}'"), &e.to_string());
+            }
+        }
+        if self.users.is_empty() {
+            return bad("users", "[]".into(), "a non-empty list of user models");
+        }
+        if !(self.noise >= 0.0 && self.noise.is_finite()) {
+            return bad("noise", self.noise.to_string(), "a finite number >= 0");
+        }
+        let [lo, hi] = self.weight_magnitude;
+        if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+            return bad(
+                "weight_magnitude",
+                format!("[{lo}, {hi}]"),
+                "[min, max] with 0 < min <= max",
+            );
+        }
+        let t = &self.tuning;
+        if t.environments == 0 {
+            return bad("tuning.environments", "0".into(), "a positive count");
+        }
+        if !(t.beta_min > 0.0 && t.beta_max >= t.beta_min && t.beta_max.is_finite()) {
+            return bad(
+                "tuning.beta_min / beta_max",
+                format!("{} / {}", t.beta_min, t.beta_max),
+                "0 < beta_min <= beta_max",
+            );
+        }
+        if t.beta_count == 0 {
+            return bad("tuning.beta_count", "0".into(), "a positive count");
+        }
+        if !(self.planner.smoothness > 0.0 && self.planner.smoothness.is_finite()) {
+            return bad(
+                "planner.smoothness",
+                self.planner.smoothness.to_string(),
+                "a finite number > 0",
+            );
+        }
+        let s = &self.study;
+        if s.enabled {
+            if s.norms.is_empty() || s.users.is_empty() {
+                return bad("study.norms / study.users", "[]".into(), "non-empty lists");
+            }
+            if s.participants == 0 || s.iterations == 0 {
+                return bad(
+                    "study.participants / study.iterations",
+                    "0".into(),
+                    "positive counts",
+                );
+            }
+            if !(s.noise >= 0.0 && s.noise.is_finite()) {
+                return bad("study.noise", s.noise.to_string(), "a finite number >= 0");
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_is_the_default_and_round_trips() {
+        let config = ExperimentConfig::from_toml_str("", "empty.toml").unwrap();
+        assert_eq!(config, ExperimentConfig::default());
+        let text = toml::to_string(&config).unwrap();
+        assert_eq!(ExperimentConfig::from_toml_str(&text, "x").unwrap(), config);
+        let betas = config.tuning.betas();
+        assert_eq!(betas.len(), 7);
+        assert!((betas[0] - 0.01).abs() < 1e-15 && (betas[6] - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let cases = [
+            ("norms = [\"manhattan\"]", "norms is 'manhattan'"),
+            ("users = [\"lazy\"]", "unknown variant `lazy`"),
+            ("types = []", "types is []"),
+            ("instances = [1, 0]", "instances is [1, 0] (contains 0)"),
+            (
+                "environments = 0",
+                "environments is 0, expected a positive count",
+            ),
+            ("iterations = 0", "iterations is 0"),
+            ("colour = 3", "unknown field `colour`"),
+            ("waypoints = \"many\"", "invalid type"),
+            (
+                "[tuning]\nbeta_min = -1.0",
+                "tuning.beta_min / beta_max is -1 / 10",
+            ),
+        ];
+        for (text, needle) in cases {
+            let err = ExperimentConfig::from_toml_str(text, "bad.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains(needle), "{text}: {err}");
+            assert!(err.contains("bad.toml"), "{err}");
+        }
+    }
+}

@@ -1,0 +1,416 @@
+//! The study as a set of independent learning runs: tuning beta per norm, then every
+//! environment x norm x user, in parallel, with results appended as runs finish.
+
+use std::collections::BTreeMap;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use amend_core::{InnerProduct, Norm};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::ExperimentConfig;
+use crate::error::SimError;
+use crate::results::{ResultRow, UnitKey};
+use crate::runner::{IterationRecord, Learning, Reference, Silent, run};
+use crate::seeds::derive;
+use crate::task::Task;
+use crate::user::{SimulatedUser, UserModel};
+
+/// Where tasks come from: random environments and the study scenes.
+pub trait World: Sync {
+    /// The task type.
+    type Task: Task + Send;
+
+    /// A random environment with `types` object types of `instances` boxes each, drawn from
+    /// `seed`, and its true weights.
+    fn random(
+        &self,
+        types: usize,
+        instances: usize,
+        seed: u64,
+    ) -> Result<(Self::Task, Vec<f64>), SimError>;
+
+    /// The study scenes.
+    fn study(&self) -> Result<Vec<StudyScene<Self::Task>>, SimError>;
+
+    /// For the propagation figure: each norm's profile of a unit correction.
+    fn propagation_curves(&self, _norms: &[String]) -> Result<Option<Propagation>, SimError> {
+        Ok(None)
+    }
+
+    /// For the example figure: one correction extrapolated by each norm, as tip paths.
+    fn example_paths(
+        &self,
+        _norms: &[String],
+    ) -> Result<Option<crate::figures::TipPaths>, SimError> {
+        Ok(None)
+    }
+}
+
+/// A study scene: its name, its task and the weights the simulated participants want.
+pub struct StudyScene<T> {
+    /// The scene's name.
+    pub name: String,
+    /// The task in it.
+    pub task: T,
+    /// The true weights w*.
+    pub truth: Vec<f64>,
+}
+
+/// Each norm's propagation of a unit correction at waypoint `at`.
+#[derive(Debug, Clone)]
+pub struct Propagation {
+    /// (norm label, profile over the waypoints).
+    pub curves: Vec<(String, Vec<f64>)>,
+    /// The corrected waypoint.
+    pub at: usize,
+}
+
+/// One tuning score: a norm and beta, and the mean normalised cost they reached.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Score {
+    /// The norm.
+    pub norm: String,
+    /// The learning rate.
+    pub beta: f64,
+    /// Mean normalised cost over iterations 1..=N and the tuning environments.
+    pub score: f64,
+}
+
+/// Hears how far a phase has got (the binary draws a progress bar).
+pub trait Progress: Sync {
+    /// A phase with `total` runs begins.
+    fn begin(&self, _phase: &str, _total: usize) {}
+    /// One more run of the phase finished.
+    fn advance(&self) {}
+    /// The phase ended.
+    fn end(&self) {}
+}
+
+/// Progress nobody watches.
+pub struct Quiet;
+impl Progress for Quiet {}
+
+/// The outcome of tuning: the chosen beta per norm and every score behind it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Tuning {
+    /// Norm label -> chosen beta.
+    pub chosen: BTreeMap<String, f64>,
+    /// Every (norm, beta) tried.
+    pub scores: Vec<Score>,
+}
+
+/// Time spent, for the summary and the benchmark.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    /// Learning runs done.
+    pub runs: usize,
+    /// Plans made (optimal trajectories included).
+    pub plans: usize,
+    /// Wall-clock time of the phase.
+    pub seconds: f64,
+}
+
+/// An environment to set up and the runs to do in it.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// "sim" or "study".
+    pub experiment: String,
+    /// The study scene's index, for study jobs.
+    pub scene: Option<usize>,
+    /// Object types K (0 in the study).
+    pub types: usize,
+    /// Instances M (0 in the study).
+    pub instances: usize,
+    /// Environment (or participant) index.
+    pub environment: usize,
+    /// Seeds the environment.
+    pub seed: u64,
+    /// The runs: (norm label, user model).
+    pub runs: Vec<(String, UserModel)>,
+}
+
+/// Every evaluation job of `config`, in a fixed order.
+pub fn evaluation_jobs(config: &ExperimentConfig, study_scenes: &[String]) -> Vec<Job> {
+    let mut jobs = Vec::new();
+    let sim_runs: Vec<(String, UserModel)> = config
+        .norms
+        .iter()
+        .flat_map(|n| config.users.iter().map(move |u| (n.clone(), *u)))
+        .collect();
+    for &k in &config.types {
+        for &m in &config.instances {
+            for e in 0..config.environments {
+                jobs.push(Job {
+                    experiment: "sim".into(),
+                    scene: None,
+                    types: k,
+                    instances: m,
+                    environment: e,
+                    seed: derive(config.seed, "environment", &[k as u64, m as u64, e as u64]),
+                    runs: sim_runs.clone(),
+                });
+            }
+        }
+    }
+    if config.study.enabled {
+        for (s, _) in study_scenes.iter().enumerate() {
+            for &user in &config.study.users {
+                for p in 0..config.study.participants {
+                    jobs.push(Job {
+                        experiment: "study".into(),
+                        scene: Some(s),
+                        types: 0,
+                        instances: 0,
+                        environment: p,
+                        seed: derive(config.seed, "participant", &[s as u64, p as u64]),
+                        runs: config
+                            .study
+                            .norms
+                            .iter()
+                            .map(|n| (n.clone(), user))
+                            .collect(),
+                    });
+                }
+            }
+        }
+    }
+    jobs
+}
+
+/// The unit keys of a job's runs.
+pub fn job_units(job: &Job, study_scenes: &[String]) -> Vec<UnitKey> {
+    job.runs
+        .iter()
+        .map(|(norm, user)| UnitKey {
+            experiment: job.experiment.clone(),
+            scene: job
+                .scene
+                .map_or("random".into(), |s| study_scenes[s].clone()),
+            types: job.types,
+            instances: job.instances,
+            environment: job.environment,
+            norm: norm.clone(),
+            user: user.to_string(),
+        })
+        .collect()
+}
+
+fn rows_of(key: &UnitKey, beta: f64, records: &[IterationRecord]) -> Vec<ResultRow> {
+    records
+        .iter()
+        .map(|r| ResultRow {
+            experiment: key.experiment.clone(),
+            scene: key.scene.clone(),
+            types: key.types,
+            instances: key.instances,
+            environment: key.environment,
+            norm: key.norm.clone(),
+            beta,
+            user: key.user.clone(),
+            iteration: r.iteration,
+            normalized_cost: r.normalized_cost,
+            true_cost: r.true_cost,
+            weight_error: r.weight_error,
+            regret: r.regret,
+            corrected_index: r.corrected_index,
+            plan_success: r.plan_success,
+            plan_status: r.plan_status.clone(),
+            weights: r
+                .weights
+                .iter()
+                .map(|w| w.to_string())
+                .collect::<Vec<_>>()
+                .join(" "),
+        })
+        .collect()
+}
+
+/// Tunes beta per norm: every grid value on the tuning environments (seeds disjoint from the
+/// evaluation's), keeping the one with the lowest mean normalised cost over iterations 1..=N.
+pub fn tune<W: World>(
+    world: &W,
+    config: &ExperimentConfig,
+    progress: &dyn Progress,
+) -> Result<(Tuning, Stats), SimError> {
+    let clock = Instant::now();
+    let norms = config.parsed_norms()?;
+    let betas = config.tuning.betas();
+    let mut environments = Vec::new();
+    for &k in &config.types {
+        for &m in &config.instances {
+            for e in 0..config.tuning.environments {
+                environments.push((
+                    k,
+                    m,
+                    derive(config.seed, "tuning", &[k as u64, m as u64, e as u64]),
+                ));
+            }
+        }
+    }
+    let user = SimulatedUser {
+        model: config.users[0],
+        noise: config.noise,
+    };
+    let total = environments.len() * norms.len() * betas.len();
+    progress.begin("tuning beta", total);
+    let per_env: Vec<Result<(Vec<Score>, usize), SimError>> = environments
+        .par_iter()
+        .map(|&(k, m, seed)| {
+            let (task, truth) = world.random(k, m, seed)?;
+            let reference = Reference::new(&task, &truth);
+            let mut plans = 1 + config.planner.restarts;
+            let mut scores = Vec::new();
+            for norm in &norms {
+                for &beta in &betas {
+                    let learning = Learning {
+                        norm: norm.clone(),
+                        beta,
+                        user,
+                        iterations: config.iterations,
+                    };
+                    let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, "noise", &[]));
+                    let records = run(&task, &reference, &learning, &mut rng, &mut Silent)?;
+                    plans += records.len();
+                    let score = records[1..].iter().map(|r| r.normalized_cost).sum::<f64>()
+                        / config.iterations as f64;
+                    scores.push(Score {
+                        norm: norm.label(),
+                        beta,
+                        score,
+                    });
+                    progress.advance();
+                }
+            }
+            Ok((scores, plans))
+        })
+        .collect();
+    progress.end();
+    let mut sums: BTreeMap<(String, u64), (f64, usize)> = BTreeMap::new();
+    let mut plans = 0;
+    for result in per_env {
+        let (scores, p) = result?;
+        plans += p;
+        for s in scores {
+            let entry = sums.entry((s.norm, s.beta.to_bits())).or_insert((0.0, 0));
+            entry.0 += s.score;
+            entry.1 += 1;
+        }
+    }
+    let mut scores: Vec<Score> = sums
+        .into_iter()
+        .map(|((norm, bits), (sum, count))| Score {
+            norm,
+            beta: f64::from_bits(bits),
+            score: sum / count as f64,
+        })
+        .collect();
+    scores.sort_by(|a, b| a.norm.cmp(&b.norm).then(a.beta.total_cmp(&b.beta)));
+    let mut chosen: BTreeMap<String, f64> = BTreeMap::new();
+    for norm in &norms {
+        let label = norm.label();
+        let best = scores
+            .iter()
+            .filter(|s| s.norm == label)
+            .min_by(|a, b| a.score.total_cmp(&b.score).then(a.beta.total_cmp(&b.beta)))
+            .map(|s| s.beta)
+            .expect("every norm was scored");
+        chosen.insert(label, best);
+    }
+    let stats = Stats {
+        runs: total,
+        plans,
+        seconds: clock.elapsed().as_secs_f64(),
+    };
+    Ok((Tuning { chosen, scores }, stats))
+}
+
+/// Runs `jobs` (skipping runs in `done`), handing each finished run's rows to `sink`.
+pub fn evaluate<W: World>(
+    world: &W,
+    config: &ExperimentConfig,
+    tuning: &Tuning,
+    jobs: &[Job],
+    done: &std::collections::HashSet<UnitKey>,
+    sink: &(dyn Fn(&[ResultRow]) -> Result<(), SimError> + Sync + '_),
+    progress: &dyn Progress,
+) -> Result<Stats, SimError> {
+    let clock = Instant::now();
+    let study = if config.study.enabled {
+        world.study()?
+    } else {
+        Vec::new()
+    };
+    let scene_names: Vec<String> = study.iter().map(|s| s.name.clone()).collect();
+    let study_references: Vec<Reference> = study
+        .iter()
+        .map(|s| Reference::new(&s.task, &s.truth))
+        .collect();
+    let todo: Vec<(&Job, Vec<usize>)> = jobs
+        .iter()
+        .map(|job| {
+            let keys = job_units(job, &scene_names);
+            let pending = (0..job.runs.len())
+                .filter(|&r| !done.contains(&keys[r]))
+                .collect();
+            (job, pending)
+        })
+        .filter(|(_, pending): &(&Job, Vec<usize>)| !pending.is_empty())
+        .collect();
+    let total: usize = todo.iter().map(|(_, p)| p.len()).sum();
+    progress.begin("learning runs", total);
+    let plans = Mutex::new(0usize);
+    let outcome: Result<(), SimError> = todo.par_iter().try_for_each(|(job, pending)| {
+        let keys = job_units(job, &scene_names);
+        let run_pending = |task: &W::Task, reference: &Reference, noise: f64, iterations: usize| {
+            for &r in pending {
+                let (norm_label, model) = &job.runs[r];
+                let norm: Norm = norm_label.parse()?;
+                let beta = *tuning.chosen.get(&norm.label()).ok_or_else(|| {
+                    SimError::Task(format!(
+                        "no tuned beta for norm {norm_label}: add it to `norms` so that it is tuned"
+                    ))
+                })?;
+                let learning = Learning {
+                    norm,
+                    beta,
+                    user: SimulatedUser {
+                        model: *model,
+                        noise,
+                    },
+                    iterations,
+                };
+                let mut rng = ChaCha8Rng::seed_from_u64(derive(job.seed, "noise", &[]));
+                let records = run(task, reference, &learning, &mut rng, &mut Silent)?;
+                *plans.lock().expect("not poisoned") += records.len();
+                sink(&rows_of(&keys[r], beta, &records))?;
+                progress.advance();
+            }
+            Ok::<(), SimError>(())
+        };
+        match job.scene {
+            None => {
+                let (task, truth) = world.random(job.types, job.instances, job.seed)?;
+                let reference = Reference::new(&task, &truth);
+                *plans.lock().expect("not poisoned") += 1 + config.planner.restarts;
+                run_pending(&task, &reference, config.noise, config.iterations)
+            }
+            Some(s) => run_pending(
+                &study[s].task,
+                &study_references[s],
+                config.study.noise,
+                config.study.iterations,
+            ),
+        }
+    });
+    progress.end();
+    outcome?;
+    Ok(Stats {
+        runs: total,
+        plans: plans.into_inner().expect("not poisoned"),
+        seconds: clock.elapsed().as_secs_f64(),
+    })
+}

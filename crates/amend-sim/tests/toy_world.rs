@@ -1,0 +1,468 @@
+//! The whole simulation pipeline on a toy world (a 2-joint point among joint-space "objects"),
+//! fast enough to run sweeps in tests: results, resuming, shards and merging, figures.
+
+use std::fs;
+use std::path::Path;
+
+use amend_core::Trajectory;
+use amend_plan::{ConstraintRows, Problem, Settings, plan, straight_line, via_point_seeds};
+use amend_sim::experiment::{Options, Shard, load_rows, merge, run_experiment};
+use amend_sim::sweep::{Quiet, StudyScene, World};
+use amend_sim::{ExperimentConfig, Planned, SimError, Task};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Objects are Gaussian bumps in joint space; one feature per type sums its instances.
+struct ToyTask {
+    names: Vec<String>,
+    objects: Vec<(usize, [f64; 2])>,
+    n: usize,
+}
+
+const WIDTH: f64 = 0.3;
+
+impl ToyTask {
+    fn phi(&self, xi: &Trajectory, mut gradient: Option<(&[f64], &mut [f64])>) -> Vec<f64> {
+        let dt = 1.0 / (xi.len() - 1) as f64;
+        let mut phi = vec![0.0; self.names.len()];
+        for (t, q) in xi.waypoints().enumerate() {
+            for &(k, c) in &self.objects {
+                let d2 = (q[0] - c[0]).powi(2) + (q[1] - c[1]).powi(2);
+                let bump = (-d2 / (2.0 * WIDTH * WIDTH)).exp();
+                phi[k] += dt * bump;
+                if let Some((w, g)) = gradient.as_mut() {
+                    for j in 0..2 {
+                        g[t * 2 + j] += w[k] * dt * bump * -(q[j] - c[j]) / (WIDTH * WIDTH);
+                    }
+                }
+            }
+        }
+        phi
+    }
+}
+
+struct ToyProblem<'a> {
+    task: &'a ToyTask,
+    weights: &'a [f64],
+}
+
+impl Problem for ToyProblem<'_> {
+    fn dof(&self) -> usize {
+        2
+    }
+    fn start(&self) -> &[f64] {
+        &[0.0, 0.0]
+    }
+    fn goal(&self) -> &[f64] {
+        &[2.0, 0.0]
+    }
+    fn lower(&self) -> &[f64] {
+        &[-3.0, -3.0]
+    }
+    fn upper(&self) -> &[f64] {
+        &[3.0, 3.0]
+    }
+    fn smoothness(&self) -> f64 {
+        1.0
+    }
+    fn cost(&self, xi: &Trajectory, gradient: Option<&mut [f64]>) -> f64 {
+        let phi = match gradient {
+            Some(g) => {
+                g.fill(0.0);
+                self.task.phi(xi, Some((self.weights, g)))
+            }
+            None => self.task.phi(xi, None),
+        };
+        phi.iter().zip(self.weights).map(|(p, w)| p * w).sum()
+    }
+    fn cost_terms(&self, xi: &Trajectory) -> Vec<(String, f64)> {
+        vec![("features".into(), self.cost(xi, None))]
+    }
+    fn constraints(&self, _: &Trajectory, _: f64, _: &mut ConstraintRows) {}
+    fn check_endpoint(&self, _: &[f64]) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+impl Task for ToyTask {
+    fn feature_names(&self) -> &[String] {
+        &self.names
+    }
+    fn features(&self, xi: &Trajectory) -> Vec<f64> {
+        self.phi(xi, None)
+    }
+    fn efficiency_cost(&self, xi: &Trajectory) -> f64 {
+        let n = xi.len();
+        (n - 1) as f64
+            * (0..n - 1)
+                .map(|t| {
+                    let (a, b) = (xi.waypoint(t), xi.waypoint(t + 1));
+                    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
+                })
+                .sum::<f64>()
+    }
+    fn plan(&self, weights: &[f64], warm: Option<&Trajectory>) -> Planned {
+        let problem = ToyProblem {
+            task: self,
+            weights,
+        };
+        let mut best = plan(&problem, &self.initial(), &Settings::default());
+        if let Some(w) = warm {
+            let other = plan(&problem, w, &Settings::default());
+            if other.cost.total < best.cost.total {
+                best = other;
+            }
+        }
+        Planned {
+            success: best.status.is_success(),
+            status: format!("{:?}", best.status),
+            trajectory: best.trajectory,
+        }
+    }
+    fn plan_best(&self, weights: &[f64]) -> Planned {
+        let problem = ToyProblem {
+            task: self,
+            weights,
+        };
+        let mut seeds = vec![straight_line(&problem, self.n).unwrap()];
+        seeds.extend(via_point_seeds(&problem, self.n, 4, 0.8).unwrap());
+        let best = amend_plan::plan_multistart(&problem, &seeds, &Settings::default()).unwrap();
+        Planned {
+            success: best.status.is_success(),
+            status: format!("{:?}", best.status),
+            trajectory: best.trajectory,
+        }
+    }
+    fn initial(&self) -> Trajectory {
+        Trajectory::straight_line(&[0.0, 0.0], &[2.0, 0.0], self.n).unwrap()
+    }
+    fn clip(&self, q: &mut [f64]) {
+        for v in q {
+            *v = v.clamp(-3.0, 3.0);
+        }
+    }
+}
+
+struct ToyWorld {
+    n: usize,
+}
+
+impl World for ToyWorld {
+    type Task = ToyTask;
+    fn random(
+        &self,
+        types: usize,
+        instances: usize,
+        seed: u64,
+    ) -> Result<(ToyTask, Vec<f64>), SimError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut objects = Vec::new();
+        for k in 0..types {
+            for _ in 0..instances {
+                objects.push((k, [rng.random_range(0.4..1.6), rng.random_range(-0.4..0.4)]));
+            }
+        }
+        let truth = (0..types)
+            .map(|k| if k % 2 == 0 { 1.5 } else { -1.0 })
+            .collect();
+        let names = (0..types).map(|k| format!("proximity:{k}")).collect();
+        Ok((
+            ToyTask {
+                names,
+                objects,
+                n: self.n,
+            },
+            truth,
+        ))
+    }
+    fn study(&self) -> Result<Vec<StudyScene<ToyTask>>, SimError> {
+        let (task, truth) = self.random(2, 1, 99)?;
+        Ok(vec![StudyScene {
+            name: "toy-study".into(),
+            task,
+            truth,
+        }])
+    }
+}
+
+fn tiny_config() -> ExperimentConfig {
+    let text = r#"
+        seed = 7
+        waypoints = 9
+        iterations = 3
+        environments = 2
+        types = [1, 2]
+        instances = [1]
+        norms = ["euclidean", "velocity", "rbf:2"]
+        [tuning]
+        environments = 1
+        beta_min = 0.1
+        beta_max = 1.0
+        beta_count = 2
+        [planner]
+        restarts = 2
+        [study]
+        participants = 2
+        iterations = 2
+        norms = ["euclidean", "velocity"]
+    "#;
+    ExperimentConfig::from_toml_str(text, "tiny.toml").unwrap()
+}
+
+fn results(dir: &Path) -> String {
+    fs::read_to_string(dir.join("results.csv")).unwrap()
+}
+
+#[test]
+fn a_sweep_writes_every_run_and_its_figures() {
+    let world = ToyWorld { n: 9 };
+    let config = tiny_config();
+    let dir = tempfile::tempdir().unwrap();
+    let summary = run_experiment(
+        &world,
+        &config,
+        dir.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap();
+    let rows = load_rows(dir.path()).unwrap();
+    // sim: 2 cells x 2 environments x 3 norms x 1 user x 4 rows; study: 1 scene x 2 users x 2
+    // participants x 2 norms x 3 rows.
+    assert_eq!(rows.len(), 2 * 2 * 3 * 4 + 2 * 2 * 2 * 3);
+    assert_eq!(summary.tuning.chosen.len(), 3);
+    for r in rows
+        .iter()
+        .filter(|r| r.iteration == 0 && r.experiment == "sim")
+    {
+        assert!(
+            (r.normalized_cost - 1.0).abs() < 1e-6,
+            "w = 0 plans the straight line: {r:?}"
+        );
+    }
+    if let Ok(keep) = std::env::var("AMEND_KEEP_FIGURES") {
+        for name in ["main.png", "study.png"] {
+            fs::copy(
+                dir.path().join("figures").join(name),
+                Path::new(&keep).join(name),
+            )
+            .unwrap();
+        }
+    }
+    for name in ["main.svg", "main.png", "study.svg", "study.png"] {
+        let path = dir.path().join("figures").join(name);
+        assert!(
+            fs::metadata(&path).map(|m| m.len() > 1000).unwrap_or(false),
+            "{}",
+            path.display()
+        );
+    }
+    // Running again finds everything done and changes nothing.
+    let before = results(dir.path());
+    let again = run_experiment(
+        &world,
+        &config,
+        dir.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap();
+    assert_eq!(again.evaluation_stats.runs, 0);
+    assert_eq!(results(dir.path()), before);
+}
+
+#[test]
+fn the_seed_and_the_config_decide_the_result() {
+    let world = ToyWorld { n: 9 };
+    let config = tiny_config();
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    run_experiment(
+        &world,
+        &config,
+        a.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap();
+    run_experiment(
+        &world,
+        &config,
+        b.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap();
+    assert_eq!(results(a.path()), results(b.path()));
+}
+
+#[test]
+fn an_interrupted_run_resumes_without_redoing_finished_work() {
+    let world = ToyWorld { n: 9 };
+    let config = tiny_config();
+    let whole = tempfile::tempdir().unwrap();
+    run_experiment(
+        &world,
+        &config,
+        whole.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap();
+    let complete = results(whole.path());
+
+    // Keep the first 10 runs and half of the 11th: what a kill leaves behind.
+    let cut = tempfile::tempdir().unwrap();
+    run_experiment(
+        &world,
+        &config,
+        cut.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap();
+    let lines: Vec<&str> = complete.lines().collect();
+    let mut partial = lines[..1 + 10 * 4 + 2].join("\n");
+    partial.push_str("\nsim,random,2,1");
+    fs::write(cut.path().join("results.csv"), partial).unwrap();
+
+    let err = run_experiment(
+        &world,
+        &config,
+        cut.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap_err();
+    assert!(matches!(err, SimError::Unfinished { .. }), "{err}");
+    assert!(err.to_string().contains("--resume"), "{err}");
+
+    let resume = Options {
+        resume: true,
+        overwrite: false,
+    };
+    let summary =
+        run_experiment(&world, &config, cut.path(), Shard::WHOLE, resume, &Quiet).unwrap();
+    assert_eq!(summary.resumed_runs, 10);
+    assert_eq!(results(cut.path()), complete);
+}
+
+#[test]
+fn a_different_config_is_refused_unless_overwriting() {
+    let world = ToyWorld { n: 9 };
+    let config = tiny_config();
+    let dir = tempfile::tempdir().unwrap();
+    run_experiment(
+        &world,
+        &config,
+        dir.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap();
+    let mut other = config.clone();
+    other.seed = 8;
+    let err = run_experiment(
+        &world,
+        &other,
+        dir.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("config.toml differs"), "{err}");
+    assert!(err.to_string().contains("--overwrite"), "{err}");
+    let overwrite = Options {
+        resume: false,
+        overwrite: true,
+    };
+    run_experiment(&world, &other, dir.path(), Shard::WHOLE, overwrite, &Quiet).unwrap();
+}
+
+#[test]
+fn a_corrupt_results_file_is_named_by_line() {
+    let world = ToyWorld { n: 9 };
+    let config = tiny_config();
+    let dir = tempfile::tempdir().unwrap();
+    run_experiment(
+        &world,
+        &config,
+        dir.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap();
+    let mut text = results(dir.path());
+    let third = text.match_indices('\n').nth(2).unwrap().0;
+    text.insert_str(
+        third + 1,
+        "sim,random,x,1,0,euclidean,0.1,largest,0,1,1,1,0,,true,ok,0\n",
+    );
+    fs::write(dir.path().join("results.csv"), text).unwrap();
+    let resume = Options {
+        resume: true,
+        overwrite: false,
+    };
+    let err =
+        run_experiment(&world, &config, dir.path(), Shard::WHOLE, resume, &Quiet).unwrap_err();
+    assert!(err.to_string().contains("results.csv line 4"), "{err}");
+}
+
+#[test]
+fn merged_shards_equal_a_single_run() {
+    let world = ToyWorld { n: 9 };
+    let config = tiny_config();
+    let whole = tempfile::tempdir().unwrap();
+    run_experiment(
+        &world,
+        &config,
+        whole.path(),
+        Shard::WHOLE,
+        Options::default(),
+        &Quiet,
+    )
+    .unwrap();
+
+    let parts: Vec<tempfile::TempDir> = (0..3).map(|_| tempfile::tempdir().unwrap()).collect();
+    for (i, dir) in parts.iter().enumerate() {
+        let shard = Shard::parse(&format!("{}/3", i + 1)).unwrap();
+        run_experiment(
+            &world,
+            &config,
+            dir.path(),
+            shard,
+            Options::default(),
+            &Quiet,
+        )
+        .unwrap();
+    }
+    let merged = tempfile::tempdir().unwrap();
+    let paths: Vec<_> = parts.iter().map(|d| d.path().to_path_buf()).collect();
+    merge(&world, &paths, merged.path(), Options::default()).unwrap();
+    assert_eq!(results(merged.path()), results(whole.path()));
+    assert_eq!(
+        fs::read_to_string(merged.path().join("tuning.json")).unwrap(),
+        fs::read_to_string(whole.path().join("tuning.json")).unwrap()
+    );
+
+    let err = merge(
+        &world,
+        &paths[..2],
+        tempfile::tempdir().unwrap().path(),
+        Options::default(),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("shard 3/3 is missing"), "{err}");
+    assert!(
+        Shard::parse("0/3").is_err() && Shard::parse("4/3").is_err() && Shard::parse("x").is_err()
+    );
+}
