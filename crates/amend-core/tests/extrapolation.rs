@@ -191,9 +191,12 @@ proptest! {
 
     #[test]
     fn constraints_hold((norm_k, n, dof, free, count, seed) in case()) {
-        let norm = &built_in_norms()[norm_k];
         let goal = if free { Goal::Free } else { Goal::Fixed };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // Indices 7 and 8 are a random custom metric and its inverse as a custom kernel.
+        let mut norms = built_in_norms();
+        norms.extend(custom_norms(n, &mut rng));
+        let norm = &norms[norm_k];
         let xi = random_trajectory(n, dof, &mut rng);
         let available = if free { n - 1 } else { n - 2 };
         let corrections = random_corrections(&xi, count.min(available), goal, &mut rng);
@@ -214,7 +217,7 @@ proptest! {
                 }
             }
             Err(Error::IllConditionedKernel { condition, .. }) => {
-                prop_assert!(norm.label().starts_with("rbf"));
+                prop_assert!(norm.label().starts_with("rbf") || norm.label() == "custom-kernel");
                 prop_assert!(condition > 1e6);
             }
             Err(e) => prop_assert!(false, "{norm}: {e}"),
@@ -224,12 +227,13 @@ proptest! {
     /// No feasible perturbation (zero on the pinned waypoints) brings xibar closer to xi in the
     /// norm. Kernels with sigma >= 3 have no A that f64 can form; they are checked exactly below.
     #[test]
-    fn no_feasible_perturbation_is_closer((norm_k, n, free, seed) in (0usize..6, 3usize..30, any::<bool>(), any::<u64>())) {
-        let norms: Vec<Norm> = ["euclidean", "velocity", "acceleration", "jerk", "rbf:0.7", "rbf:1"]
+    fn no_feasible_perturbation_is_closer((norm_k, n, free, seed) in (0usize..7, 3usize..30, any::<bool>(), any::<u64>())) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut norms: Vec<Norm> = ["euclidean", "velocity", "acceleration", "jerk", "rbf:0.7", "rbf:1"]
             .iter().map(|s| s.parse().unwrap()).collect();
+        norms.push(custom_norms(n, &mut rng).remove(0));
         let norm = &norms[norm_k];
         let goal = if free { Goal::Free } else { Goal::Fixed };
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let xi = random_trajectory(n, 2, &mut rng);
         let corrections = random_corrections(&xi, 1, goal, &mut rng);
         let xibar = extrapolate(&xi, &corrections, norm, goal).unwrap();
