@@ -308,3 +308,23 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod shipped {
+    use super::*;
+
+    /// The files in experiments/ parse, and paper.toml is exactly the defaults it documents.
+    #[test]
+    fn shipped_configs_parse() {
+        let paper = include_str!("../../../experiments/paper.toml");
+        assert_eq!(
+            ExperimentConfig::from_toml_str(paper, "paper.toml").unwrap(),
+            ExperimentConfig::default()
+        );
+        ExperimentConfig::from_toml_str(
+            include_str!("../../../experiments/quick.toml"),
+            "quick.toml",
+        )
+        .unwrap();
+    }
+}
