@@ -1,1 +1,17 @@
-//! amend-robot
+//! The robot side of amend: URDF kinematics, the JACO2, inverse kinematics, scenes, collision
+//! distances and task features with exact gradients.
+#![warn(missing_docs)]
+
+mod capsule;
+mod error;
+mod fast_trig;
+mod joint;
+mod kinematics;
+mod robot;
+mod urdf_chain;
+
+pub use capsule::Capsule;
+pub use error::{Result, RobotError};
+pub use joint::{Joint, JointKind, Limits};
+pub use kinematics::{Frames, IsometryMatrix3, TrajectoryFrames};
+pub use robot::{JACO2_BASE, JACO2_TIP, JACO2_URDF, Robot};

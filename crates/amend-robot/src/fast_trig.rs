@@ -1,0 +1,99 @@
+//! `sin_cos` for joint angles, about four times faster than `f64::sin_cos` here.
+//!
+//! Why by hand: forward kinematics needs one sine and cosine per joint, and `f64::sin_cos`
+//! (two libm calls, about 20 ns per pair on the benchmark machine) alone would spend most of the
+//! 150 ns budget for tip pose plus Jacobian. `amend bench kinematics` measures both.
+//!
+//! Method: Cody-Waite reduction by pi/2 with a three-part constant (each part has at most 33
+//! significant bits, so `k * part` is exact for |k| < 2^20), then the fdlibm minimax polynomials
+//! for sin and cos on [-pi/4, pi/4] (their published coefficients). Beyond |x| = 1e5 rad, where
+//! the reduction would lose digits, it falls back to the standard library. Agreement with
+//! `f64::sin_cos` is tested to 4e-16 absolute.
+
+const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
+// pi/2 = PIO2_1 + PIO2_2 + PIO2_3 (fdlibm's split).
+const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
+const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
+const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
+
+const S1: f64 = -1.666_666_666_666_663_243_48e-01;
+const S2: f64 = 8.333_333_333_322_489_461_24e-03;
+const S3: f64 = -1.984_126_982_985_794_931_34e-04;
+const S4: f64 = 2.755_731_370_707_006_767_89e-06;
+const S5: f64 = -2.505_076_025_340_686_341_95e-08;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+
+const C1: f64 = 4.166_666_666_666_660_190_37e-02;
+const C2: f64 = -1.388_888_888_887_410_957_49e-03;
+const C3: f64 = 2.480_158_728_947_672_941_78e-05;
+const C4: f64 = -2.755_731_435_139_066_330_35e-07;
+const C5: f64 = 2.087_572_321_298_174_827_90e-09;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
+/// Above this |x| the reduction is not exact enough; use the standard library.
+const REDUCTION_LIMIT: f64 = 1e5;
+
+/// Returns `(sin x, cos x)`.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    // NaN fails this comparison too and goes to the standard library.
+    if !(x.abs() < REDUCTION_LIMIT) {
+        return x.sin_cos();
+    }
+    let k = (x * FRAC_2_PI).round();
+    let y = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+    let z = y * y;
+    let sin = y + y * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    let r = z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let cos = w + (((1.0 - w) - hz) + r);
+    match (k as i64) & 3 {
+        0 => (sin, cos),
+        1 => (cos, -sin),
+        2 => (-sin, -cos),
+        _ => (-cos, sin),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn assert_close(x: f64) {
+        let (s, c) = sin_cos(x);
+        let (s0, c0) = x.sin_cos();
+        assert!((s - s0).abs() <= 4e-16, "sin({x}) = {s}, std {s0}");
+        assert!((c - c0).abs() <= 4e-16, "cos({x}) = {c}, std {c0}");
+    }
+
+    #[test]
+    fn agrees_with_the_standard_library() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..200_000 {
+            assert_close(rng.random_range(-20.0..20.0));
+        }
+        for _ in 0..20_000 {
+            assert_close(rng.random_range(-9e4..9e4));
+        }
+        for k in -64..=64 {
+            let x = k as f64 * std::f64::consts::FRAC_PI_4;
+            assert_close(x);
+            assert_close(x + 1e-9);
+            assert_close(x - 1e-9);
+        }
+        for x in [0.0, -0.0, 1e-300, 1e5, -2e7, 1e300] {
+            assert_close(x);
+        }
+    }
+
+    #[test]
+    fn non_finite_input_gives_nan() {
+        for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let (s, c) = sin_cos(x);
+            assert!(s.is_nan() && c.is_nan());
+        }
+    }
+}

@@ -1,0 +1,109 @@
+//! The built-in JACO2 against the reference values of the arm's published description, and the
+//! third-party description itself (when the shared folder is beside the checkout).
+
+use std::f64::consts::PI;
+
+use amend_robot::{JACO2_BASE, JACO2_TIP, JointKind, Robot};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::common::{random_configuration, shared_jaco2_path};
+
+/// Reference pose from an independent rigid-body library (robots README).
+const Q_REF: [f64; 7] = [0.5, 2.9, 0.3, 1.3, -2.0, 2.5, 0.7];
+const P_REF: [f64; 3] = [-0.18858128, 0.41225365, 0.57814838];
+const R_REF: [[f64; 3]; 3] = [
+    [0.35818515, -0.91547338, -0.18333544],
+    [-0.23837878, -0.27952699, 0.93007538],
+    [-0.90270646, -0.28943592, -0.31835185],
+];
+
+fn assert_reference(robot: &Robot) {
+    let tip = robot.tip_pose(&Q_REF).unwrap();
+    for i in 0..3 {
+        assert!(
+            (tip.translation.vector[i] - P_REF[i]).abs() < 1e-8,
+            "p[{i}] = {}, reference {}",
+            tip.translation.vector[i],
+            P_REF[i]
+        );
+        for j in 0..3 {
+            let r = tip.rotation.matrix()[(i, j)];
+            assert!(
+                (r - R_REF[i][j]).abs() < 1e-8,
+                "R[{i}][{j}] = {r}, reference {}",
+                R_REF[i][j]
+            );
+        }
+    }
+    let up = robot.tip_pose(&[0.0, PI, 0.0, PI, 0.0, PI, 0.0]).unwrap();
+    let expected = [0.0, -0.0098, 1.2603];
+    for i in 0..3 {
+        assert!(
+            (up.translation.vector[i] - expected[i]).abs() < 1e-8,
+            "{:?}",
+            up.translation
+        );
+    }
+}
+
+#[test]
+fn built_in_matches_the_reference_values() {
+    let robot = Robot::jaco2();
+    assert_eq!(robot.dof(), 7);
+    assert_eq!(robot.base_link(), JACO2_BASE);
+    assert_eq!(robot.tip_link(), JACO2_TIP);
+    assert_reference(&robot);
+}
+
+#[test]
+fn built_in_joints_limits_and_capsules() {
+    let robot = Robot::jaco2();
+    let kinds: Vec<JointKind> = robot.joints().iter().map(|j| j.kind).collect();
+    use JointKind::{Continuous as C, Revolute as R};
+    assert_eq!(kinds, [C, R, C, R, C, R, C]);
+    let j2 = robot.joints()[1].limits.unwrap();
+    assert!((j2.lower - 0.8203047).abs() < 1e-7 && (j2.upper - 5.4628806).abs() < 1e-7);
+    assert!(robot.joints()[0].limits.is_none());
+    assert!((robot.joints()[6].velocity_limit.unwrap() - 0.8378).abs() < 1e-4);
+    // One capsule per moving link, each joining the link's joint to the next joint.
+    assert_eq!(robot.capsules().len(), 7);
+    let lengths: Vec<f64> = robot.capsules().iter().map(|c| c.length()).collect();
+    let expected = [0.11875, 0.205, 0.205, 0.2073, 0.10375, 0.10375, 0.16];
+    for (l, e) in lengths.iter().zip(expected) {
+        assert!((l - e).abs() < 1e-12, "{lengths:?}");
+    }
+    for (i, c) in robot.capsules().iter().enumerate() {
+        assert_eq!(c.link, i);
+    }
+    assert_eq!(robot.links().len(), 8);
+    assert_eq!(robot.links()[7], JACO2_TIP);
+}
+
+#[test]
+fn third_party_description_loads_and_agrees() {
+    let Some(path) = shared_jaco2_path() else {
+        eprintln!("skipped: ../shared/robots/j2s7s300.urdf is not beside this checkout");
+        return;
+    };
+    // Its root is `world`; `root` hangs below it by an identity joint. Mesh files are not read.
+    for base in ["world", "root"] {
+        let theirs = Robot::from_urdf_file(&path, base, JACO2_TIP).unwrap();
+        assert_eq!(theirs.dof(), 7, "the finger joints are off the chain");
+        assert!(
+            theirs.capsules().is_empty(),
+            "mesh collisions give no capsule"
+        );
+        assert_reference(&theirs);
+        let ours = Robot::jaco2();
+        assert_eq!(theirs.joint_names(), ours.joint_names());
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..200 {
+            let q = random_configuration(&ours, &mut rng);
+            let a = ours.tip_pose(&q).unwrap();
+            let b = theirs.tip_pose(&q).unwrap();
+            assert!((a.translation.vector - b.translation.vector).norm() < 1e-12);
+            assert!((a.rotation.matrix() - b.rotation.matrix()).norm() < 1e-12);
+        }
+    }
+}
