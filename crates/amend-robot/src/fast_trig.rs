@@ -30,6 +30,8 @@ const C4: f64 = -2.755_731_435_139_066_330_35e-07;
 const C5: f64 = 2.087_572_321_298_174_827_90e-09;
 const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 
+const ROUNDING: f64 = 6_755_399_441_055_744.0;
+
 /// Above this |x| the reduction is not exact enough; use the standard library.
 const REDUCTION_LIMIT: f64 = 1e5;
 
@@ -40,20 +42,86 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if !(x.abs() < REDUCTION_LIMIT) {
         return x.sin_cos();
     }
-    let k = (x * FRAC_2_PI).round();
+    // Round to nearest by the 1.5 * 2^52 trick: `f64::round` is a libm call on baseline x86-64.
+    let k = (x * FRAC_2_PI + ROUNDING) - ROUNDING;
     let y = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+    // Estrin's scheme: shorter dependency chains than Horner's, same polynomials.
     let z = y * y;
-    let sin = y + y * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
-    let r = z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let sin_poly = (S1 + z * S2) + z2 * (S3 + z * S4) + z4 * (S5 + z * S6);
+    let cos_poly = (C1 + z * C2) + z2 * (C3 + z * C4) + z4 * (C5 + z * C6);
+    let sin = y + y * z * sin_poly;
     let hz = 0.5 * z;
     let w = 1.0 - hz;
-    let cos = w + (((1.0 - w) - hz) + r);
+    let cos = w + (((1.0 - w) - hz) + z2 * cos_poly);
     match (k as i64) & 3 {
         0 => (sin, cos),
         1 => (cos, -sin),
         2 => (-sin, -cos),
         _ => (-cos, sin),
     }
+}
+
+/// The sines and cosines of eight values at once.
+///
+/// On x86-64 CPUs with AVX2 (detected at run time) the branch-free kernel runs four lanes per
+/// instruction, about twice as fast as one value at a time; the answers are bit-identical
+/// either way, since no operation is fused or reordered.
+#[inline]
+pub fn sin_cos_8(xs: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
+    // NaN fails this comparison too.
+    let in_range = xs.iter().all(|x| x.abs() < REDUCTION_LIMIT);
+    #[cfg(target_arch = "x86_64")]
+    if in_range && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is available on this CPU, checked just above.
+        return unsafe { sin_cos_8_avx2(xs) };
+    }
+    if in_range {
+        return sin_cos_lanes(*xs);
+    }
+    let (mut sines, mut cosines) = ([0.0; 8], [0.0; 8]);
+    for ((x, s), c) in xs.iter().zip(&mut sines).zip(&mut cosines) {
+        (*s, *c) = sin_cos(*x);
+    }
+    (sines, cosines)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sin_cos_8_avx2(xs: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
+    sin_cos_lanes(*xs)
+}
+
+/// The kernel of [`sin_cos`] on `L` lanes in lockstep, with no data-dependent branch, so that
+/// the compiler can keep the lanes in one vector register. Requires |x| < 1e5.
+#[inline(always)]
+fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
+    let mut sines = [0.0; L];
+    let mut cosines = [0.0; L];
+    for l in 0..L {
+        let x = x[l];
+        let k = (x * FRAC_2_PI + ROUNDING) - ROUNDING;
+        let y = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+        let z = y * y;
+        let z2 = z * z;
+        let z4 = z2 * z2;
+        let sin_poly = (S1 + z * S2) + z2 * (S3 + z * S4) + z4 * (S5 + z * S6);
+        let cos_poly = (C1 + z * C2) + z2 * (C3 + z * C4) + z4 * (C5 + z * C6);
+        let sin = y + y * z * sin_poly;
+        let hz = 0.5 * z;
+        let w = 1.0 - hz;
+        let cos = w + (((1.0 - w) - hz) + z2 * cos_poly);
+        // The quadrant k mod 4 as m = k - 4 round(k / 4) in {-2, ..., 2}, in floating point
+        // (an integer conversion per lane would not vectorise).
+        let m = k - 4.0 * ((k * 0.25 + ROUNDING) - ROUNDING);
+        let odd = m * m == 1.0;
+        let a = if odd { cos } else { sin };
+        let b = if odd { sin } else { cos };
+        sines[l] = if m >= 2.0 || m <= -1.0 { -a } else { a };
+        cosines[l] = if m >= 1.0 || m <= -2.0 { -b } else { b };
+    }
+    (sines, cosines)
 }
 
 #[cfg(test)]
@@ -87,6 +155,25 @@ mod tests {
         for x in [0.0, -0.0, 1e-300, 1e5, -2e7, 1e300] {
             assert_close(x);
         }
+    }
+
+    #[test]
+    fn eight_at_once_agree_bit_for_bit_with_one_at_a_time() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        for _ in 0..20_000 {
+            let xs: [f64; 8] = std::array::from_fn(|_| rng.random_range(-50.0..50.0));
+            let (s, c) = sin_cos_8(&xs);
+            for i in 0..8 {
+                assert_eq!((s[i], c[i]), sin_cos(xs[i]), "x = {}", xs[i]);
+            }
+        }
+        let mut xs = [0.5; 8];
+        xs[3] = 3e6;
+        xs[5] = f64::NAN;
+        let (s, c) = sin_cos_8(&xs);
+        assert_eq!((s[3], c[3]), 3e6f64.sin_cos());
+        assert!(s[5].is_nan() && c[5].is_nan());
+        assert_eq!((s[0], c[0]), sin_cos(0.5));
     }
 
     #[test]

@@ -8,9 +8,8 @@ pub use nalgebra::IsometryMatrix3;
 use nalgebra::{Isometry, Matrix3, Matrix6xX, Rotation3, Translation3, Vector3};
 
 use crate::error::{Result, RobotError};
-use crate::fast_trig::sin_cos;
+use crate::fast_trig::sin_cos_8;
 use crate::robot::Robot;
-use crate::urdf_chain::ChainStep;
 
 /// The world pose of every link frame and the tip, and every joint's world axis, at one
 /// configuration. Make one with [`Robot::frames`] and reuse it.
@@ -106,25 +105,66 @@ impl Robot {
 
     /// Walks the chain at `q`, calling `visit(i, rotation, origin, world axis)` for each joint
     /// frame, and returns the last link's rotation and position.
+    ///
+    /// The rotation is kept as three column vectors in locals (not a matrix indexed at run
+    /// time, which the compiler keeps in memory): the chain is one long dependency, and its
+    /// latency is what this loop costs.
     #[inline(always)]
     fn walk(
         &self,
         q: &[f64],
         mut visit: impl FnMut(usize, &Matrix3<f64>, &Vector3<f64>, &Vector3<f64>),
     ) -> (Matrix3<f64>, Vector3<f64>) {
-        let mut r = Matrix3::identity();
+        // Sines and cosines first, in a loop of independent iterations that pipelines well.
+        const CHUNK: usize = 8;
+        let (mut c0, mut c1, mut c2) = (Vector3::x(), Vector3::y(), Vector3::z());
         let mut p = Vector3::zeros();
-        for (i, (step, &value)) in self.steps.iter().zip(q).enumerate() {
-            let axis = r * step.axis_in_parent;
-            p += r * step.origin.translation;
-            let local = joint_rotation(step, value);
-            if !step.rotational {
-                p += axis * value;
+        for (chunk, (steps, values)) in self.steps.chunks(CHUNK).zip(q.chunks(CHUNK)).enumerate() {
+            let mut angles = [0.0; CHUNK];
+            for (angle, &value) in angles.iter_mut().zip(values) {
+                *angle = value;
             }
-            r *= local;
-            visit(i, &r, &p, &axis);
+            let (sines, cosines) = sin_cos_8(&angles);
+            for (k, (step, &value)) in steps.iter().zip(values).enumerate() {
+                let t = &step.origin.translation;
+                p += c0 * t.x + c1 * t.y + c2 * t.z;
+                let (s, c) = (sines[k], cosines[k]);
+                let axis;
+                if let Some([(i0, s0), (i1, s1), (i2, s2)]) = step.z_permutation {
+                    // r R_o has columns sign_j * r[:, index_j]; R_o Rot_z(theta) then gives
+                    // (c a0 + s a1, c a1 - s a0, a2). Signs fold into the scalars.
+                    let pick = |i: usize| match i {
+                        0 => c0,
+                        1 => c1,
+                        _ => c2,
+                    };
+                    let (a0, a1, a2) = (pick(i0), pick(i1), pick(i2));
+                    axis = a2 * s2;
+                    c0 = a0 * (c * s0) + a1 * (s * s1);
+                    c1 = a1 * (c * s1) - a0 * (s * s0);
+                    c2 = axis;
+                } else {
+                    axis = c0 * step.axis_in_parent.x
+                        + c1 * step.axis_in_parent.y
+                        + c2 * step.axis_in_parent.z;
+                    let m = if step.rotational {
+                        step.p0 + step.p1 * c + step.p2 * s
+                    } else {
+                        p += axis * value;
+                        step.origin.rotation
+                    };
+                    let column = |j: usize| c0 * m[(0, j)] + c1 * m[(1, j)] + c2 * m[(2, j)];
+                    (c0, c1, c2) = (column(0), column(1), column(2));
+                }
+                visit(
+                    chunk * CHUNK + k,
+                    &Matrix3::from_columns(&[c0, c1, c2]),
+                    &p,
+                    &axis,
+                );
+            }
         }
-        (r, p)
+        (Matrix3::from_columns(&[c0, c1, c2]), p)
     }
 
     /// Forward kinematics: the world pose of every link and the tip at `q`, into `frames`.
@@ -221,18 +261,17 @@ impl Robot {
         out: &mut [f64],
     ) {
         let moving = (link + 1).min(self.dof());
-        for (j, column) in out.chunks_exact_mut(6).enumerate() {
-            if j >= moving {
-                column.fill(0.0);
-                continue;
-            }
-            let z = &frames.axes[j];
-            if self.steps[j].rotational {
-                let v = z.cross(&(point - frames.poses[j].translation.vector));
-                column.copy_from_slice(&[v.x, v.y, v.z, z.x, z.y, z.z]);
+        let (active, still) = out.split_at_mut(6 * moving);
+        still.fill(0.0);
+        let joints = self.steps.iter().zip(&frames.axes).zip(&frames.poses);
+        for (column, ((step, z), pose)) in active.chunks_exact_mut(6).zip(joints) {
+            let column: &mut [f64; 6] = column.try_into().expect("chunks of 6");
+            *column = if step.rotational {
+                let v = z.cross(&(point - pose.translation.vector));
+                [v.x, v.y, v.z, z.x, z.y, z.z]
             } else {
-                column.copy_from_slice(&[z.x, z.y, z.z, 0.0, 0.0, 0.0]);
-            }
+                [z.x, z.y, z.z, 0.0, 0.0, 0.0]
+            };
         }
     }
 
@@ -264,16 +303,5 @@ impl Robot {
         }
         out.n = n;
         Ok(())
-    }
-}
-
-/// R_o Rot(axis, value) for a rotational joint, R_o for a prismatic one.
-#[inline(always)]
-fn joint_rotation(step: &ChainStep, value: f64) -> Matrix3<f64> {
-    if step.rotational {
-        let (s, c) = sin_cos(value);
-        step.p0 + step.p1 * c + step.p2 * s
-    } else {
-        step.origin.rotation
     }
 }

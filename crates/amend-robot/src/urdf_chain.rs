@@ -52,6 +52,28 @@ pub(crate) struct ChainStep {
     /// R_o a: the joint axis in the parent link's frame.
     pub axis_in_parent: Vector3<f64>,
     pub rotational: bool,
+    /// For a rotational joint about +z whose origin rotation is a signed permutation (URDF
+    /// rpy angles that are multiples of pi/2, the common case): column j of R_o is
+    /// `sign * e_index`. Forward kinematics then needs no 3 x 3 product.
+    pub z_permutation: Option<[(usize, f64); 3]>,
+}
+
+/// R's columns as signed unit vectors, if every entry is within 1e-12 of 0 or +-1.
+fn signed_permutation(r: &Matrix3<f64>) -> Option<[(usize, f64); 3]> {
+    let mut columns = [(0, 0.0); 3];
+    for (j, column) in columns.iter_mut().enumerate() {
+        let mut found = None;
+        for i in 0..3 {
+            let v = r[(i, j)];
+            if (v.abs() - 1.0).abs() < 1e-12 {
+                found = Some((i, v.signum()));
+            } else if v.abs() > 1e-12 {
+                return None;
+            }
+        }
+        *column = found?;
+    }
+    Some(columns)
 }
 
 impl ChainStep {
@@ -65,6 +87,11 @@ impl ChainStep {
             axis_in_parent: origin.rotation * axis,
             origin,
             rotational,
+            z_permutation: if rotational && axis == Vector3::z() {
+                signed_permutation(&origin.rotation)
+            } else {
+                None
+            },
         }
     }
 }
