@@ -5,6 +5,7 @@
 mod capsule;
 mod error;
 mod fast_trig;
+mod ik;
 mod joint;
 mod kinematics;
 mod robot;
@@ -12,6 +13,7 @@ mod urdf_chain;
 
 pub use capsule::Capsule;
 pub use error::{Result, RobotError};
+pub use ik::{IkSettings, IkSolution, IkTarget};
 pub use joint::{Joint, JointKind, Limits};
 pub use kinematics::{Frames, IsometryMatrix3, TrajectoryFrames};
 pub use robot::{JACO2_BASE, JACO2_TIP, JACO2_URDF, Robot};
