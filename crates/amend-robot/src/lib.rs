@@ -3,17 +3,26 @@
 #![warn(missing_docs)]
 
 mod capsule;
+mod collision;
 mod error;
 mod fast_trig;
+pub mod features;
+mod geometry;
 mod ik;
 mod joint;
 mod kinematics;
 mod robot;
+mod scene;
+mod scene_toml;
 mod urdf_chain;
 
 pub use capsule::Capsule;
+pub use collision::{CollisionModel, Contact, Contacts};
 pub use error::{Result, RobotError};
+pub use features::{Feature, FeatureSet, FeatureWorkspace, TipSamples};
+pub use geometry::AxisBox;
 pub use ik::{IkSettings, IkSolution, IkTarget};
 pub use joint::{Joint, JointKind, Limits};
 pub use kinematics::{Frames, IsometryMatrix3, TrajectoryFrames};
 pub use robot::{JACO2_BASE, JACO2_TIP, JACO2_URDF, Robot};
+pub use scene::{FeatureSettings, Human, HumanShape, Laptop, Obstacle, Scene, SceneObject};

@@ -4,4 +4,5 @@ mod common;
 mod ik;
 mod jaco2;
 mod kinematics;
+mod scenes;
 mod urdf_errors;
