@@ -26,6 +26,8 @@ struct Cli {
 enum Command {
     Extrapolate(commands::extrapolate::Args),
     Propagation(commands::propagation::Args),
+    Fk(commands::fk::Args),
+    Features(commands::features::Args),
     #[command(subcommand)]
     Bench(commands::bench::Bench),
 }
@@ -35,6 +37,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Extrapolate(args) => commands::extrapolate::run(args),
         Command::Propagation(args) => commands::propagation::run(args),
+        Command::Fk(args) => commands::fk::run(args),
+        Command::Features(args) => commands::features::run(args),
         Command::Bench(bench) => commands::bench::run(bench),
     };
     match result {

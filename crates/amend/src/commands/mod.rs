@@ -2,8 +2,11 @@
 
 pub mod bench;
 pub mod extrapolate;
+pub mod features;
+pub mod fk;
 pub mod norm_arg;
 pub mod propagation;
+pub mod robot_arg;
 
 use std::io::Write;
 

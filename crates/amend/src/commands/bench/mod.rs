@@ -1,6 +1,7 @@
 //! `amend bench ...`: this machine's numbers, each against a baseline measured in the same run.
 
 pub mod extrapolate;
+pub mod kinematics;
 
 use anyhow::Result;
 
@@ -8,11 +9,13 @@ use anyhow::Result;
 #[derive(Debug, clap::Subcommand)]
 pub enum Bench {
     Extrapolate(extrapolate::Args),
+    Kinematics(kinematics::Args),
 }
 
 /// Runs the chosen benchmark.
 pub fn run(bench: Bench) -> Result<()> {
     match bench {
         Bench::Extrapolate(args) => extrapolate::run(args),
+        Bench::Kinematics(args) => kinematics::run(args),
     }
 }

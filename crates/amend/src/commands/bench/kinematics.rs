@@ -1,0 +1,238 @@
+//! `amend bench kinematics`: FK plus Jacobian against the `k` crate, the features with their
+//! gradients, and collision distances, on the JACO2.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use amend_core::Trajectory;
+use amend_robot::{Contacts, FeatureSet, Robot, Scene};
+use anyhow::Result;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::machine::Machine;
+use crate::timing::{Measurement, measure};
+
+/// Time the kinematics and the features on the built-in JACO2.
+///
+/// 1. Tip pose plus the 6 x 7 tip Jacobian, ours (into reusable buffers) against the `k` crate
+///    (set positions, update transforms, end transform, jacobian), cycling through 256 random
+///    configurations; the median time per configuration and the ratio.
+/// 2. All features of a scene with their gradients over a 41-waypoint trajectory (random
+///    perturbations of the straight line), for the study-wide scene (4 sub-steps per segment,
+///    the default, and 1, waypoints only) and the prior-art scene (4).
+/// 3. Collision distances of all capsules to the prior-art scene's solid boxes, with gradients.
+///
+/// Single-threaded. Takes about 10 seconds.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+
+    /// Seconds spent timing each item.
+    #[arg(long, default_value_t = 1.0, value_name = "SECONDS")]
+    budget: f64,
+}
+
+const STUDY_WIDE: &str = include_str!("../../../../../scenes/study_wide.toml");
+const PRIOR_ART: &str = include_str!("../../../../../scenes/prior_art.toml");
+
+#[derive(Serialize)]
+struct Report {
+    benchmark: &'static str,
+    machine: Machine,
+    fk_jacobian_ours: Measurement,
+    fk_jacobian_k: Measurement,
+    /// k median / ours median.
+    speedup_over_k: f64,
+    /// Largest difference between the two tip positions over the configurations, metres.
+    max_position_difference: f64,
+    features: Vec<FeatureRow>,
+    collision: Measurement,
+    collision_pairs: usize,
+}
+
+#[derive(Serialize)]
+struct FeatureRow {
+    scene: String,
+    features: usize,
+    waypoints: usize,
+    substeps: usize,
+    values_and_gradients: Measurement,
+    values_only: Measurement,
+}
+
+/// Runs the benchmark.
+pub fn run(args: Args) -> Result<()> {
+    anyhow::ensure!(
+        args.budget.is_finite() && args.budget > 0.0,
+        "--budget is {}, expected a positive number of seconds",
+        args.budget
+    );
+    let budget = Duration::from_secs_f64(args.budget);
+    let robot = Arc::new(Robot::jaco2());
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let configurations: Vec<Vec<f64>> = (0..256)
+        .map(|_| {
+            robot
+                .joints()
+                .iter()
+                .map(|j| {
+                    j.limits.map_or(rng.random_range(-3.0..3.0), |l| {
+                        rng.random_range(l.lower..l.upper)
+                    })
+                })
+                .collect()
+        })
+        .collect();
+
+    // Ours.
+    let mut frames = robot.frames();
+    let mut jacobian = robot.jacobian_buffer();
+    let mut i = 0;
+    let fk_jacobian_ours = measure(budget, || {
+        let q = &configurations[i % configurations.len()];
+        i += 1;
+        robot.forward_kinematics(q, &mut frames).expect("7 values");
+        robot
+            .tip_jacobian(&frames, &mut jacobian)
+            .expect("7 columns");
+        jacobian[(0, 0)]
+    });
+
+    // The k crate, from the same description.
+    // k reads URDF from files only (through its own urdf-rs).
+    let path = std::env::temp_dir().join(format!("amend-bench-jaco2-{}.urdf", std::process::id()));
+    std::fs::write(&path, amend_robot::JACO2_URDF)?;
+    let chain = k::Chain::<f64>::from_urdf_file(&path);
+    std::fs::remove_file(&path)?;
+    let chain = chain.map_err(|e| anyhow::anyhow!("k cannot read the JACO2 description: {e}"))?;
+    let end = chain
+        .find_link(amend_robot::JACO2_TIP)
+        .ok_or_else(|| anyhow::anyhow!("k cannot find the JACO2 tip"))?
+        .clone();
+    let arm = k::SerialChain::from_end(&end);
+    let mut i = 0;
+    let fk_jacobian_k = measure(budget, || {
+        let q = &configurations[i % configurations.len()];
+        i += 1;
+        arm.set_joint_positions_unchecked(q);
+        arm.update_transforms();
+        let tip = arm.end_transform();
+        let j = k::jacobian(&arm);
+        tip.translation.x + j[(0, 0)]
+    });
+    let mut max_position_difference: f64 = 0.0;
+    for q in &configurations {
+        arm.set_joint_positions_unchecked(q);
+        arm.update_transforms();
+        let theirs = arm.end_transform().translation.vector;
+        let ours = robot.tip_pose(q)?.translation.vector;
+        for a in 0..3 {
+            max_position_difference = max_position_difference.max((ours[a] - theirs[a]).abs());
+        }
+    }
+
+    let mut features = Vec::new();
+    let mut collision = None;
+    let runs = [
+        ("study-wide", STUDY_WIDE, 4),
+        ("study-wide", STUDY_WIDE, 1),
+        ("prior-art", PRIOR_ART, 4),
+    ];
+    for (name, text, substeps) in runs {
+        let scene = Scene::from_toml_str(text, &robot)?;
+        let settings = amend_robot::FeatureSettings {
+            substeps,
+            ..scene.feature_settings().clone()
+        };
+        let scene = scene.with_feature_settings(settings)?;
+        let set = FeatureSet::from_scene(robot.clone(), &scene);
+        let n = 41;
+        let line = Trajectory::straight_line(scene.start(), scene.goal(), n)?;
+        let xi: Vec<f64> = line
+            .as_flat()
+            .iter()
+            .map(|v| v + rng.random_range(-0.1..0.1))
+            .collect();
+        let mut ws = set.workspace();
+        let mut values = vec![0.0; set.len()];
+        let mut gradients = vec![0.0; set.len() * xi.len()];
+        let values_and_gradients = measure(budget, || {
+            set.values_and_gradients(&xi, &mut ws, &mut values, &mut gradients)
+                .expect("sizes fit");
+            gradients[0]
+        });
+        let values_only = measure(budget, || {
+            set.values(&xi, &mut ws, &mut values).expect("sizes fit");
+            values[0]
+        });
+        features.push(FeatureRow {
+            scene: name.into(),
+            features: set.len(),
+            waypoints: n,
+            substeps: set.substeps(),
+            values_and_gradients,
+            values_only,
+        });
+        if name == "prior-art" {
+            let model = scene.collision_model();
+            let mut contacts = Contacts::new(&robot);
+            let q = line.waypoint(n / 2).to_vec();
+            let pairs = robot.capsules().len() * model.obstacles().len();
+            collision = Some((
+                measure(budget, || {
+                    // A margin that reports every pair, so each one is computed in full.
+                    model
+                        .distances(&robot, &q, 10.0, &mut contacts)
+                        .expect("7 values");
+                    contacts.contacts().len()
+                }),
+                pairs,
+            ));
+        }
+    }
+    let (collision, collision_pairs) = collision.expect("the prior-art scene was timed");
+
+    let report = Report {
+        benchmark: "kinematics",
+        machine: Machine::this(),
+        speedup_over_k: fk_jacobian_k.median_ns / fk_jacobian_ours.median_ns,
+        fk_jacobian_ours,
+        fk_jacobian_k,
+        max_position_difference,
+        features,
+        collision,
+        collision_pairs,
+    };
+    if args.json {
+        return crate::commands::print_all(&serde_json::to_string_pretty(&report)?);
+    }
+    let mut text = format!(
+        "{}\nJACO2, one thread, medians\n\ntip pose + 6x7 Jacobian   ours {:>8.1} ns   k {:>8.1} ns   ours is {:.1}x faster (positions agree to {:.1e} m)\n\n",
+        report.machine.line(),
+        report.fk_jacobian_ours.median_ns,
+        report.fk_jacobian_k.median_ns,
+        report.speedup_over_k,
+        report.max_position_difference,
+    );
+    for row in &report.features {
+        text.push_str(&format!(
+            "features, {:<10} {} features, n = {}, {} substeps: values + gradients {:>7.2} us, values only {:>7.2} us\n",
+            row.scene,
+            row.features,
+            row.waypoints,
+            row.substeps,
+            row.values_and_gradients.median_ns / 1e3,
+            row.values_only.median_ns / 1e3
+        ));
+    }
+    text.push_str(&format!(
+        "\ncollision distances + gradients, {} capsule-box pairs: {:.2} us\n",
+        report.collision_pairs,
+        report.collision.median_ns / 1e3
+    ));
+    crate::commands::print_all(&text)
+}
