@@ -10,6 +10,9 @@
 //! the reduction would lose digits, it falls back to the standard library. Agreement with
 //! `f64::sin_cos` is tested to 4e-16 absolute.
 
+// The constants are kept digit for digit as fdlibm prints them.
+#![allow(clippy::excessive_precision)]
+
 const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
 // pi/2 = PIO2_1 + PIO2_2 + PIO2_3 (fdlibm's split).
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
