@@ -41,8 +41,8 @@ const REDUCTION_LIMIT: f64 = 1e5;
 /// Returns `(sin x, cos x)`.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    // NaN fails this comparison too and goes to the standard library.
-    if !(x.abs() < REDUCTION_LIMIT) {
+    // NaN and infinities go to the standard library.
+    if x.is_nan() || x.abs() >= REDUCTION_LIMIT {
         return x.sin_cos();
     }
     // Round to nearest by the 1.5 * 2^52 trick: `f64::round` is a libm call on baseline x86-64.

@@ -283,7 +283,7 @@ impl Robot {
         out: &mut TrajectoryFrames,
     ) -> Result<()> {
         let dof = self.dof();
-        if waypoints.is_empty() || waypoints.len() % dof != 0 {
+        if waypoints.is_empty() || !waypoints.len().is_multiple_of(dof) {
             return Err(RobotError::TrajectoryShape {
                 len: waypoints.len(),
                 dof,

@@ -209,7 +209,7 @@ impl FeatureSet {
 
     fn check(&self, waypoints: &[f64], values: &[f64], gradients: Option<&[f64]>) -> Result<()> {
         let dof = self.robot.dof();
-        if waypoints.len() < 2 * dof || waypoints.len() % dof != 0 {
+        if waypoints.len() < 2 * dof || !waypoints.len().is_multiple_of(dof) {
             return Err(RobotError::TrajectoryShape {
                 len: waypoints.len(),
                 dof,
