@@ -45,6 +45,18 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.is_nan() || x.abs() >= REDUCTION_LIMIT {
         return x.sin_cos();
     }
+    let (k, sin, cos) = kernel(x);
+    match (k as i64) & 3 {
+        0 => (sin, cos),
+        1 => (cos, -sin),
+        2 => (-sin, -cos),
+        _ => (-cos, sin),
+    }
+}
+
+/// The reduction and both polynomials: (k, sin y, cos y) with x = k pi/2 + y, |y| <= pi/4.
+#[inline(always)]
+fn kernel(x: f64) -> (f64, f64, f64) {
     // Round to nearest by the 1.5 * 2^52 trick: `f64::round` is a libm call on baseline x86-64.
     let k = (x * FRAC_2_PI + ROUNDING) - ROUNDING;
     let y = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
@@ -58,12 +70,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     let cos = w + (((1.0 - w) - hz) + z2 * cos_poly);
-    match (k as i64) & 3 {
-        0 => (sin, cos),
-        1 => (cos, -sin),
-        2 => (-sin, -cos),
-        _ => (-cos, sin),
-    }
+    (k, sin, cos)
 }
 
 /// The sines and cosines of eight values at once.
@@ -104,17 +111,7 @@ fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
     let mut cosines = [0.0; L];
     for l in 0..L {
         let x = x[l];
-        let k = (x * FRAC_2_PI + ROUNDING) - ROUNDING;
-        let y = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
-        let z = y * y;
-        let z2 = z * z;
-        let z4 = z2 * z2;
-        let sin_poly = (S1 + z * S2) + z2 * (S3 + z * S4) + z4 * (S5 + z * S6);
-        let cos_poly = (C1 + z * C2) + z2 * (C3 + z * C4) + z4 * (C5 + z * C6);
-        let sin = y + y * z * sin_poly;
-        let hz = 0.5 * z;
-        let w = 1.0 - hz;
-        let cos = w + (((1.0 - w) - hz) + z2 * cos_poly);
+        let (k, sin, cos) = kernel(x);
         // The quadrant k mod 4 as m = k - 4 round(k / 4) in {-2, ..., 2}, in floating point
         // (an integer conversion per lane would not vectorise).
         let m = k - 4.0 * ((k * 0.25 + ROUNDING) - ROUNDING);

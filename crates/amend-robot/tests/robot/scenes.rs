@@ -12,6 +12,16 @@ pub fn scene_path(name: &str) -> std::path::PathBuf {
         .join(name)
 }
 
+/// The straight joint-space line from the scene's start to its goal, at s in [0, 1].
+pub fn on_line(scene: &Scene, s: f64) -> Vec<f64> {
+    scene
+        .start()
+        .iter()
+        .zip(scene.goal())
+        .map(|(a, b)| a + s * (b - a))
+        .collect()
+}
+
 pub const SCENES: [&str; 3] = ["study_wide.toml", "study_conflict.toml", "prior_art.toml"];
 
 #[test]
@@ -24,12 +34,7 @@ fn shipped_scenes_are_sound() {
         // Along the straight joint-space line: no collision, tip above the table, cup upright.
         for t in 0..=20 {
             let s = t as f64 / 20.0;
-            let q: Vec<f64> = scene
-                .start()
-                .iter()
-                .zip(scene.goal())
-                .map(|(a, b)| a + s * (b - a))
-                .collect();
+            let q = on_line(&scene, s);
             model.distances(&robot, &q, 0.05, &mut contacts).unwrap();
             assert!(
                 contacts.contacts().is_empty(),
@@ -56,12 +61,7 @@ fn the_study_scenes_differ_as_intended() {
         let mut closest = f64::INFINITY;
         for t in 0..=40 {
             let s = t as f64 / 40.0;
-            let q: Vec<f64> = scene
-                .start()
-                .iter()
-                .zip(scene.goal())
-                .map(|(a, b)| a + s * (b - a))
-                .collect();
+            let q = on_line(&scene, s);
             let p = robot.tip_pose(&q).unwrap().translation.vector;
             closest = closest.min((p - laptop.shape.centre).xy().norm());
         }
