@@ -106,6 +106,28 @@ fn nalgebra(v: Vector) -> Vector3<f64> {
     Vector3::new(v.x, v.y, v.z)
 }
 
+/// The distance between the axis-aligned box around segment a-b grown by `radius` and the
+/// obstacle box (0 if they overlap).
+fn aabb_gap(
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    radius: f64,
+    obstacle: &crate::geometry::AxisBox,
+) -> f64 {
+    let mut squared = 0.0;
+    for k in 0..3 {
+        let lo = a[k].min(b[k]) - radius;
+        let hi = a[k].max(b[k]) + radius;
+        let (olo, ohi) = (
+            obstacle.centre[k] - obstacle.half_extents[k],
+            obstacle.centre[k] + obstacle.half_extents[k],
+        );
+        let gap = (olo - hi).max(lo - ohi).max(0.0);
+        squared += gap * gap;
+    }
+    squared.sqrt()
+}
+
 impl CollisionModel {
     /// A model of these obstacles.
     pub fn new(obstacles: Vec<Obstacle>) -> Self {
@@ -160,6 +182,13 @@ impl CollisionModel {
             let b = out.frames.to_world(capsule.link, &capsule.b);
             let segment = Segment::new(glam(&a), glam(&b));
             for (o, (cuboid, pose)) in self.shapes.iter().enumerate() {
+                // Broad phase: the capsule lies in the box around its segment grown by its
+                // radius, so that box's distance to the obstacle is a lower bound of the
+                // capsule's. Most pairs are far apart and end here, without the exact query.
+                let gap = aabb_gap(&a, &b, capsule.radius, &self.obstacles[o].shape);
+                if gap > 0.0 && gap >= margin {
+                    continue;
+                }
                 let prediction = margin + capsule.radius;
                 let found = query::contact(&Pose::IDENTITY, &segment, pose, cuboid, prediction);
                 let Ok(Some(hit)) = found else { continue };
