@@ -11,13 +11,15 @@
 //!
 //! with the start and goal fixed and E the efficiency term. Two solvers are provided
 //! ([`Method`]); [`plan`] runs one from an initial trajectory and [`plan_multistart`] keeps the
-//! best of several seeds.
+//! best of several seeds. [`RobotTask`] poses the problem for a robot in a scene with weighted
+//! features.
 #![warn(missing_docs)]
 
 mod band;
 mod init;
 mod objective;
 mod problem;
+mod robot_task;
 mod settings;
 mod solution;
 mod solver;
@@ -28,6 +30,7 @@ use amend_core::Trajectory;
 
 pub use init::{straight_line, via_point_seeds};
 pub use problem::{ConstraintRows, Problem};
+pub use robot_task::{RobotProblem, RobotTask, TaskError, TaskSettings};
 pub use settings::{Method, Settings};
 pub use solution::{Cost, Solution, Status};
 

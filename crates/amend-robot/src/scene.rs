@@ -99,6 +99,7 @@ pub struct Scene {
     start: Vec<f64>,
     goal: Vec<f64>,
     features: FeatureSettings,
+    preferences: Vec<(String, f64)>,
 }
 
 pub(crate) fn check_radius(what: &str, value: f64) -> Result<f64> {
@@ -153,7 +154,31 @@ impl Scene {
             start: start.to_vec(),
             goal: goal.to_vec(),
             features: FeatureSettings::default(),
+            preferences: Vec::new(),
         })
+    }
+
+    /// Sets the feature weights a person in this scene wants (the user study's "optimal
+    /// weights"): the features a study learns, and the truth it is judged against. Names are
+    /// checked against the scene's features where they are used (`FeatureSet::weights`).
+    pub fn with_preferences(mut self, preferences: Vec<(String, f64)>) -> Result<Self> {
+        for (name, w) in &preferences {
+            if !w.is_finite() {
+                return Err(RobotError::InvalidSetting {
+                    what: format!("the preferred weight of {name}"),
+                    value: *w,
+                    expected: "a finite number",
+                });
+            }
+        }
+        self.preferences = preferences;
+        Ok(self)
+    }
+
+    /// The preferred feature weights, as (feature name, weight), sorted by name (empty
+    /// when the scene has none).
+    pub fn preferences(&self) -> &[(String, f64)] {
+        &self.preferences
     }
 
     /// Adds an object with a type label.

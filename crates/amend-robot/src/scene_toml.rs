@@ -25,6 +25,14 @@ struct SceneToml {
     start: ConfigurationToml,
     goal: ConfigurationToml,
     features: Option<FeaturesToml>,
+    preferences: Option<PreferencesToml>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PreferencesToml {
+    /// Feature name -> weight.
+    weights: toml::Table,
 }
 
 #[derive(Deserialize)]
@@ -171,6 +179,21 @@ impl Scene {
                 cup_axis: features.cup_axis.map_or(defaults.cup_axis, Vector3::from),
             };
             scene = scene.with_feature_settings(settings).map_err(named)?;
+        }
+        if let Some(preferences) = &raw.preferences {
+            let mut pairs = Vec::new();
+            for (name, value) in &preferences.weights {
+                let w = value
+                    .as_float()
+                    .or_else(|| value.as_integer().map(|i| i as f64))
+                    .ok_or_else(|| {
+                        scene_error(format!(
+                            "preferences.weights.{name} is {value}, expected a number"
+                        ))
+                    })?;
+                pairs.push((name.clone(), w));
+            }
+            scene = scene.with_preferences(pairs).map_err(named)?;
         }
         Ok(scene)
     }

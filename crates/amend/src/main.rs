@@ -28,6 +28,7 @@ enum Command {
     Propagation(commands::propagation::Args),
     Fk(commands::fk::Args),
     Features(commands::features::Args),
+    Plan(commands::plan::Args),
     #[command(subcommand)]
     Bench(commands::bench::Bench),
 }
@@ -39,6 +40,7 @@ fn main() -> ExitCode {
         Command::Propagation(args) => commands::propagation::run(args),
         Command::Fk(args) => commands::fk::run(args),
         Command::Features(args) => commands::features::run(args),
+        Command::Plan(args) => commands::plan::run(args),
         Command::Bench(bench) => commands::bench::run(bench),
     };
     match result {

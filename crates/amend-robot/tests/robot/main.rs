@@ -6,5 +6,6 @@ mod features;
 mod ik;
 mod jaco2;
 mod kinematics;
+mod preferences;
 mod scenes;
 mod urdf_errors;

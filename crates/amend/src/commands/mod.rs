@@ -5,6 +5,7 @@ pub mod extrapolate;
 pub mod features;
 pub mod fk;
 pub mod norm_arg;
+pub mod plan;
 pub mod propagation;
 pub mod robot_arg;
 

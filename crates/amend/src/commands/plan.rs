@@ -1,0 +1,212 @@
+//! `amend plan`: plan a trajectory for weighted features in a scene.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use amend_core::Trajectory;
+use amend_plan::{
+    Method, RobotTask, Solution, Status, TaskSettings, plan_multistart, via_point_seeds,
+};
+use amend_robot::Scene;
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+
+use super::robot_arg::RobotArgs;
+
+/// Plan a trajectory minimising lambda * efficiency + sum of weighted features.
+///
+/// The start and goal come from the scene; every link keeps --margin from the table and other
+/// solid boxes at every waypoint and between waypoints. Exits non-zero, writing nothing, when
+/// no admissible plan is found (the message says why: start or goal infeasible, constraints
+/// violated, iteration limit).
+///
+/// Example: amend plan --scene scenes/study_wide.toml --weights table=1,laptop=5 --waypoints 21
+#[derive(Debug, clap::Args)]
+#[command(verbatim_doc_comment)]
+pub struct Args {
+    /// The scene TOML file.
+    #[arg(long, value_name = "FILE")]
+    scene: PathBuf,
+
+    #[command(flatten)]
+    robot: RobotArgs,
+
+    /// Feature weights as name=value pairs, comma separated (features not named get 0).
+    /// Names: efficiency, table, over_table, laptop, human, cup, proximity:<type>.
+    #[arg(long, value_name = "NAME=W,...", default_value = "")]
+    weights: String,
+
+    /// Waypoints n (at least 3).
+    #[arg(long, value_name = "N", default_value_t = 21)]
+    waypoints: usize,
+
+    /// Start from this trajectory (JSON {"waypoints": ...}) instead of the straight line.
+    #[arg(long, value_name = "FILE")]
+    init: Option<PathBuf>,
+
+    /// Also try this many via-point seeds and keep the cheapest plan (TrajOpt's multi-init).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    restarts: usize,
+
+    /// The solver.
+    #[arg(long, value_enum, default_value_t = MethodArg::PenaltyGaussNewton)]
+    method: MethodArg,
+
+    /// lambda, the weight of the efficiency term (an `efficiency` weight adds to it).
+    #[arg(long, default_value_t = 1.0)]
+    smoothness: f64,
+
+    /// Clearance from solid boxes, metres.
+    #[arg(long, default_value_t = 0.02)]
+    margin: f64,
+
+    /// Write the trajectory here (JSON) as well.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+
+    /// Print JSON: status, cost, iterations, time, trajectory.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum MethodArg {
+    /// Levenberg-Marquardt with a quadratic penalty on band systems (fast; the default).
+    PenaltyGaussNewton,
+    /// TrajOpt's sequential convex optimisation with QP subproblems (Clarabel).
+    TrustRegionQp,
+}
+
+/// `name=value,name=value` into pairs, each value a finite number.
+pub fn parse_weights(text: &str) -> Result<Vec<(String, f64)>> {
+    let mut pairs = Vec::new();
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (name, value) = item
+            .split_once('=')
+            .with_context(|| format!("weight '{item}' is not of the form name=value"))?;
+        let value: f64 = value.trim().parse().with_context(|| {
+            format!(
+                "the weight of {} is '{}', expected a number",
+                name.trim(),
+                value.trim()
+            )
+        })?;
+        if !value.is_finite() {
+            bail!(
+                "the weight of {} is {value}, expected a finite number",
+                name.trim()
+            );
+        }
+        pairs.push((name.trim().to_string(), value));
+    }
+    Ok(pairs)
+}
+
+#[derive(Serialize)]
+struct Report<'a> {
+    #[serde(flatten)]
+    solution: &'a Solution,
+    features: Vec<&'a str>,
+    weights: &'a [f64],
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<()> {
+    let robot = Arc::new(args.robot.load()?);
+    let scene = Scene::from_file(&args.scene, &robot)?;
+    let mut settings = TaskSettings {
+        smoothness: args.smoothness,
+        margin: args.margin,
+        ..TaskSettings::default()
+    };
+    settings.planner.method = match args.method {
+        MethodArg::PenaltyGaussNewton => Method::PenaltyGaussNewton,
+        MethodArg::TrustRegionQp => Method::TrustRegionQp,
+    };
+    let task = RobotTask::new(robot, scene, settings)?;
+    let weights = task.features().weights(&parse_weights(&args.weights)?)?;
+    let problem = task.problem(&weights)?;
+
+    let init = match &args.init {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| {
+                format!("cannot read the initial trajectory {}", path.display())
+            })?;
+            let xi: Trajectory = serde_json::from_str(&text).with_context(|| {
+                format!(
+                    "{} is not a trajectory {{\"waypoints\": [[...], ...]}}",
+                    path.display()
+                )
+            })?;
+            if xi.dof() != task.robot().dof() {
+                bail!(
+                    "{} has {} joints per waypoint, the robot {}",
+                    path.display(),
+                    xi.dof(),
+                    task.robot().dof()
+                );
+            }
+            xi
+        }
+        None => amend_plan::straight_line(&problem, args.waypoints)?,
+    };
+    let mut seeds = vec![init];
+    seeds.extend(via_point_seeds(
+        &problem,
+        seeds[0].len(),
+        args.restarts,
+        0.6,
+    )?);
+    let solution =
+        plan_multistart(&problem, &seeds, &task.settings().planner).expect("at least one seed");
+    match &solution.status {
+        Status::Converged => {}
+        Status::InfeasibleStart(why) => bail!("the scene's start is not admissible: {why}"),
+        Status::InfeasibleGoal(why) => bail!("the scene's goal is not admissible: {why}"),
+        Status::Infeasible => bail!(
+            "no admissible plan found: the closest plan still comes {:.4} m inside the margin (try --restarts 4, or other weights)",
+            -solution.min_constraint
+        ),
+        Status::IterationLimit => bail!(
+            "the planner hit its iteration limit after {} iterations without converging",
+            solution.iterations
+        ),
+        Status::NumericalFailure(why) => bail!("the planner failed numerically: {why}"),
+    }
+
+    if let Some(path) = &args.out {
+        let text = serde_json::to_string(&solution.trajectory)?;
+        std::fs::write(path, text + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    let text = if args.json {
+        serde_json::to_string(&Report {
+            solution: &solution,
+            features: task.features().names(),
+            weights: &weights,
+        })?
+    } else {
+        let mut out = format!(
+            "status: converged in {} iterations, {:.2} ms\ncost: {:.6} (smoothness {:.6})\n",
+            solution.iterations,
+            solution.time.as_secs_f64() * 1e3,
+            solution.cost.total,
+            solution.cost.smoothness
+        );
+        for (name, value) in &solution.cost.terms {
+            out.push_str(&format!("  {name:<18} {value:>12.6}\n"));
+        }
+        out.push_str(&format!(
+            "closest approach to a solid box, beyond the margin: {:.4} m\n",
+            solution.min_constraint
+        ));
+        if args.out.is_none() {
+            out.push_str(&format!(
+                "trajectory: {}\n",
+                serde_json::to_string(&solution.trajectory)?
+            ));
+        }
+        out
+    };
+    super::print_all(&text)
+}
