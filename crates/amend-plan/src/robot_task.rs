@@ -182,7 +182,7 @@ impl RobotTask {
             .efficiency
             .map_or(0.0, |k| std::mem::take(&mut weights[k]));
         let lambda = self.settings.smoothness + folded;
-        if !(lambda > 0.0) {
+        if lambda.is_nan() || lambda <= 0.0 {
             return Err(TaskError::NonPositiveSmoothness {
                 weight: folded,
                 smoothness: self.settings.smoothness,

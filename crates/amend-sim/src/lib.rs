@@ -8,6 +8,7 @@ pub mod experiment;
 pub mod figures;
 pub mod metrics;
 pub mod results;
+pub mod robot_world;
 pub mod runner;
 mod seeds;
 pub mod sweep;

@@ -29,6 +29,8 @@ enum Command {
     Fk(commands::fk::Args),
     Features(commands::features::Args),
     Plan(commands::plan::Args),
+    Sim(commands::sim::Args),
+    Figures(commands::figures::Args),
     #[command(subcommand)]
     Bench(commands::bench::Bench),
 }
@@ -41,6 +43,8 @@ fn main() -> ExitCode {
         Command::Fk(args) => commands::fk::run(args),
         Command::Features(args) => commands::features::run(args),
         Command::Plan(args) => commands::plan::run(args),
+        Command::Sim(args) => commands::sim::run(args),
+        Command::Figures(args) => commands::figures::run(args),
         Command::Bench(bench) => commands::bench::run(bench),
     };
     match result {

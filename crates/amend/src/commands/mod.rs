@@ -3,11 +3,13 @@
 pub mod bench;
 pub mod extrapolate;
 pub mod features;
+pub mod figures;
 pub mod fk;
 pub mod norm_arg;
 pub mod plan;
 pub mod propagation;
 pub mod robot_arg;
+pub mod sim;
 
 use std::io::Write;
 

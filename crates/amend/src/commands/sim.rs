@@ -1,0 +1,242 @@
+//! `amend sim`: the paper's simulation study; `amend sim merge`: combine shards.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Duration;
+
+use amend_sim::ExperimentConfig;
+use amend_sim::experiment::{Options, Shard, Summary, merge, run_experiment};
+use amend_sim::robot_world::RobotWorld;
+use amend_sim::sweep::Progress;
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// The built-in profiles (the files in experiments/, compiled in).
+const PROFILES: [(&str, &str); 2] = [
+    ("paper", include_str!("../../../../experiments/paper.toml")),
+    ("quick", include_str!("../../../../experiments/quick.toml")),
+];
+
+/// Reproduce the paper's simulation study: random environments, every norm, tuned beta, figures.
+///
+/// Writes config.toml, tuning.json, results.csv (one row per run and iteration, appended as runs
+/// finish), summary.json and figures/ into --out. An interrupted run continues with --resume;
+/// --shard I/N runs one deterministic slice, and `amend sim merge` combines the slices.
+///
+/// Examples:
+///   amend sim                                  # the paper's study, into results/paper
+///   amend sim --profile quick                  # a small version, in seconds
+///   amend sim --config my.toml --out results/my --shard 3/8
+///   amend sim merge --out results/my results/my-shard-*
+#[derive(Debug, clap::Args)]
+#[command(verbatim_doc_comment, args_conflicts_with_subcommands = true)]
+pub struct Args {
+    #[command(subcommand)]
+    action: Option<Action>,
+
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Action {
+    /// Combine the result directories of every shard of one sweep into one directory.
+    Merge(MergeArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// A built-in configuration: paper (the default) or quick.
+    #[arg(long, value_name = "NAME", conflicts_with = "config")]
+    profile: Option<String>,
+
+    /// An experiment configuration file (TOML; see experiments/paper.toml for every field).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+
+    /// The results directory (default: results/<profile>, or results/<config file stem>).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+
+    /// Continue an unfinished run in --out instead of refusing.
+    #[arg(long)]
+    resume: bool,
+
+    /// Discard whatever --out holds and start over.
+    #[arg(long, conflicts_with = "resume")]
+    overwrite: bool,
+
+    /// Run slice I of N (1-based), e.g. --shard 2/8.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+struct MergeArgs {
+    /// The merged results directory.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+
+    /// Discard whatever --out holds.
+    #[arg(long)]
+    overwrite: bool,
+
+    /// The shard directories, every shard of the sweep once.
+    #[arg(required = true, value_name = "SHARD_DIR")]
+    shards: Vec<PathBuf>,
+
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A progress bar per phase, with the time left estimated from the runs done.
+struct Bars {
+    bar: Mutex<Option<ProgressBar>>,
+}
+
+impl Progress for Bars {
+    fn begin(&self, phase: &str, total: usize) {
+        let bar = ProgressBar::new(total as u64);
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{prefix:>14} [{bar:36}] {pos}/{len} runs  {elapsed} elapsed, ~{eta} left",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(phase.to_string());
+        bar.enable_steady_tick(Duration::from_millis(250));
+        *self.bar.lock().expect("not poisoned") = Some(bar);
+    }
+    fn advance(&self) {
+        if let Some(bar) = &*self.bar.lock().expect("not poisoned") {
+            bar.inc(1);
+        }
+    }
+    fn end(&self) {
+        if let Some(bar) = self.bar.lock().expect("not poisoned").take() {
+            bar.finish();
+        }
+    }
+}
+
+fn load_config(run: &RunArgs) -> Result<(ExperimentConfig, String)> {
+    if let Some(path) = &run.config {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read the config {}", path.display()))?;
+        let stem = path
+            .file_stem()
+            .map_or("custom".into(), |s| s.to_string_lossy().into_owned());
+        return Ok((
+            ExperimentConfig::from_toml_str(&text, &path.display().to_string())?,
+            stem,
+        ));
+    }
+    let name = run.profile.as_deref().unwrap_or("paper");
+    let (_, text) = PROFILES.iter().find(|(n, _)| *n == name).with_context(|| {
+        format!(
+            "unknown profile '{name}', expected one of: {}",
+            PROFILES.map(|p| p.0).join(", ")
+        )
+    })?;
+    Ok((
+        ExperimentConfig::from_toml_str(text, &format!("experiments/{name}.toml"))?,
+        name.to_string(),
+    ))
+}
+
+fn print_summary(summary: &Summary, dir: &std::path::Path, json: bool) -> Result<()> {
+    if json {
+        return super::print_all(&serde_json::to_string_pretty(summary)?);
+    }
+    let mut text = format!("results in {}\n\ntuned beta:", dir.display());
+    for (norm, beta) in &summary.tuning.chosen {
+        text.push_str(&format!("  {norm} {beta:.3}"));
+    }
+    let stats = &summary.evaluation_stats;
+    text.push_str(&format!(
+        "\n{} learning runs ({} plans) in {:.1} s this time; {} were done before\n\nmedian normalised cost after the last correction:\n",
+        stats.runs, stats.plans, stats.seconds, summary.resumed_runs
+    ));
+    text.push_str(&format!(
+        "{:<8} {:<16} {:>5} {:>5}  {:<14} {:<9} {:>6} {:>8}\n",
+        "", "scene", "K", "M", "norm", "user", "runs", "median"
+    ));
+    for m in &summary.final_medians {
+        text.push_str(&format!(
+            "{:<8} {:<16} {:>5} {:>5}  {:<14} {:<9} {:>6} {:>8.3}\n",
+            m.experiment, m.scene, m.types, m.instances, m.norm, m.user, m.runs, m.median
+        ));
+    }
+    if !summary.figures.is_empty() {
+        text.push_str("\nfigures:\n");
+        for f in &summary.figures {
+            text.push_str(&format!("  {}\n", f.display()));
+        }
+    }
+    super::print_all(&text)
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<()> {
+    match args.action {
+        Some(Action::Merge(m)) => {
+            let first = m.shards.first().expect("clap requires one");
+            let text = std::fs::read_to_string(first.join("config.toml")).with_context(|| {
+                format!(
+                    "{} is not a results directory (no config.toml)",
+                    first.display()
+                )
+            })?;
+            let config = ExperimentConfig::from_toml_str(
+                &text,
+                &first.join("config.toml").display().to_string(),
+            )?;
+            let world = RobotWorld::new(&config)?;
+            let options = Options {
+                resume: false,
+                overwrite: m.overwrite,
+            };
+            let summary = merge(&world, &m.shards, &m.out, options)?;
+            print_summary(&summary, &m.out, m.json)
+        }
+        None => {
+            let run = args.run;
+            let (config, name) = load_config(&run)?;
+            let shard = match &run.shard {
+                Some(text) => Shard::parse(text).map_err(anyhow::Error::msg)?,
+                None => Shard::WHOLE,
+            };
+            let out = run
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("results").join(&name));
+            if let Some(threads) = run.threads {
+                anyhow::ensure!(threads > 0, "--threads is 0, expected at least 1");
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build_global()
+                    .context("cannot size the thread pool")?;
+            }
+            let world = RobotWorld::new(&config)?;
+            let options = Options {
+                resume: run.resume,
+                overwrite: run.overwrite,
+            };
+            let bars = Bars {
+                bar: Mutex::new(None),
+            };
+            let summary = run_experiment(&world, &config, &out, shard, options, &bars)?;
+            print_summary(&summary, &out, run.json)
+        }
+    }
+}
