@@ -1,0 +1,407 @@
+//! The study's first analysis: per-condition means and a repeated-measures ANOVA on the norm.
+//!
+//! Each participant contributes one value per norm and measure (below), from the norms whose
+//! statements are in. Means are over participants per (scene, instruction, norm). The ANOVA is
+//! one-way within subjects, the norm the factor, over the participants with a value under every
+//! norm (anofox-statistics' `repeated_measures_anova`): with two norms its F(1, n - 1) is the
+//! square of the paired t. The paper's full mixed design (scene and instruction between
+//! subjects, iteration within) is in docs/STUDIO.md, run on the exported CSV.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt;
+
+use anofox_statistics::repeated_measures_anova;
+
+use crate::error::{Result, StudioError};
+use crate::study_data::{BlockData, ParticipantData};
+
+/// A per-participant, per-norm value.
+#[derive(Debug, Clone, Copy)]
+pub struct Measure {
+    /// Its name.
+    pub name: &'static str,
+    /// What it is.
+    pub description: &'static str,
+    value: fn(&BlockData, usize) -> Option<f64>,
+}
+
+fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// Mean normalised cost of the plans after corrections 1..=max, the last plan carried forward
+/// when the participant stopped earlier (the robot keeps its last plan).
+fn carried_cost(b: &BlockData, max: usize) -> Option<f64> {
+    let costs: Option<Vec<f64>> = b.costs.iter().copied().collect();
+    let costs = costs?;
+    let last = *costs.last()?;
+    mean((1..=max).map(|i| costs.get(i).copied().unwrap_or(last)))
+}
+
+macro_rules! statement {
+    ($k:literal, $name:literal) => {
+        Measure {
+            name: $name,
+            description: concat!("agreement with statement ", $k),
+            value: |b, _| b.statements.get($k - 1).map(|&r| f64::from(r)),
+        }
+    };
+}
+
+/// The measures analysed, in the order printed.
+pub const MEASURES: [Measure; 10] = [
+    Measure {
+        name: "cost",
+        description: "mean normalised cost of the plans after corrections 1..5 (last carried forward)",
+        value: carried_cost,
+    },
+    Measure {
+        name: "final_cost",
+        description: "normalised cost of the last plan",
+        value: |b, _| b.costs.last().copied().flatten(),
+    },
+    Measure {
+        name: "rating_corrected",
+        description: "mean rating: the corrected trajectory matches what I had in mind",
+        value: |b, _| mean(b.ratings.iter().map(|r| f64::from(r.0))),
+    },
+    Measure {
+        name: "rating_planned",
+        description: "mean rating: the planned trajectory matches what I had in mind",
+        value: |b, _| mean(b.ratings.iter().map(|r| f64::from(r.1))),
+    },
+    statement!(1, "statement_1"),
+    statement!(2, "statement_2"),
+    statement!(3, "statement_3"),
+    statement!(4, "statement_4"),
+    statement!(5, "statement_5"),
+    statement!(6, "statement_6"),
+];
+
+/// Mean, standard deviation (n - 1) and count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// Mean.
+    pub mean: f64,
+    /// Sample standard deviation (NaN for one value).
+    pub sd: f64,
+    /// Number of participants.
+    pub n: usize,
+}
+
+fn summary(values: &[f64]) -> Summary {
+    let n = values.len();
+    let m = values.iter().sum::<f64>() / n as f64;
+    let var = values.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n as f64 - 1.0);
+    Summary {
+        mean: m,
+        sd: if n > 1 { var.sqrt() } else { f64::NAN },
+        n,
+    }
+}
+
+/// A one-way repeated-measures ANOVA.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RmAnova {
+    /// F of the within-subjects factor.
+    pub f: f64,
+    /// Its degrees of freedom, k - 1.
+    pub df_effect: f64,
+    /// The error's, (n - 1)(k - 1).
+    pub df_error: f64,
+    /// P(F(df_effect, df_error) > f).
+    pub p: f64,
+    /// Mean per condition.
+    pub means: Vec<f64>,
+}
+
+/// The ANOVA of `rows` (one row per subject, one column per condition).
+pub fn rm_anova(rows: &[Vec<f64>]) -> Result<RmAnova> {
+    let slices: Vec<&[f64]> = rows.iter().map(Vec::as_slice).collect();
+    let result = repeated_measures_anova(&slices, false)
+        .map_err(|e| StudioError::BadRequest(format!("repeated-measures ANOVA: {e}")))?;
+    let scale = result.total.ss.abs().max(f64::MIN_POSITIVE);
+    if result.error.ss <= 1e-12 * scale {
+        return Err(StudioError::BadRequest(
+            "repeated-measures ANOVA: no residual variance (every participant differs between norms by the same amount), so F is undefined".into(),
+        ));
+    }
+    let within = &result.within_subjects;
+    Ok(RmAnova {
+        f: within.f_statistic.unwrap_or(f64::NAN),
+        df_effect: within.df,
+        df_error: result.error.df,
+        p: within.p_value.unwrap_or(f64::NAN),
+        means: result.condition_means,
+    })
+}
+
+/// One measure's results.
+#[derive(Debug, Clone)]
+pub struct MeasureResult {
+    /// The measure.
+    pub measure: Measure,
+    /// Per (scene, instruction) and norm.
+    pub means: BTreeMap<(String, String), BTreeMap<String, Summary>>,
+    /// The ANOVA on the norm, or why there is none.
+    pub anova: std::result::Result<(usize, RmAnova), String>,
+}
+
+/// Everything `amend study analyze` prints.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    /// Study sessions in the database.
+    pub participants: usize,
+    /// Of them, finished.
+    pub finished: usize,
+    /// The norms, sorted.
+    pub norms: Vec<String>,
+    /// One per measure with data.
+    pub results: Vec<MeasureResult>,
+}
+
+/// Analyses the participants' results.
+pub fn analyze(participants: &[ParticipantData]) -> Analysis {
+    let norms: Vec<String> = participants
+        .iter()
+        .flat_map(|p| p.blocks.iter().map(|b| b.norm.clone()))
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let mut results = Vec::new();
+    for measure in MEASURES {
+        let mut cells: BTreeMap<(String, String), BTreeMap<String, Vec<f64>>> = BTreeMap::new();
+        let mut rows: Vec<Vec<f64>> = Vec::new();
+        for p in participants {
+            let values: BTreeMap<&str, f64> = p
+                .blocks
+                .iter()
+                .filter(|b| b.finished)
+                .filter_map(|b| Some((b.norm.as_str(), (measure.value)(b, p.max_corrections)?)))
+                .collect();
+            for (norm, v) in &values {
+                cells
+                    .entry((p.scene.clone(), p.instruction.clone()))
+                    .or_default()
+                    .entry(norm.to_string())
+                    .or_default()
+                    .push(*v);
+            }
+            let row: Option<Vec<f64>> = norms
+                .iter()
+                .map(|n| values.get(n.as_str()).copied())
+                .collect();
+            rows.extend(row);
+        }
+        if cells.is_empty() {
+            continue;
+        }
+        let anova = if norms.len() < 2 {
+            Err("one norm only: nothing to compare".to_string())
+        } else if rows.len() < 2 {
+            Err(format!(
+                "{} participant(s) with a value under every norm; the ANOVA needs 2 or more",
+                rows.len()
+            ))
+        } else {
+            rm_anova(&rows)
+                .map(|a| (rows.len(), a))
+                .map_err(|e| e.to_string())
+        };
+        let means = cells
+            .into_iter()
+            .map(|(k, by_norm)| {
+                (
+                    k,
+                    by_norm.into_iter().map(|(n, v)| (n, summary(&v))).collect(),
+                )
+            })
+            .collect();
+        results.push(MeasureResult {
+            measure,
+            means,
+            anova,
+        });
+    }
+    Analysis {
+        participants: participants.len(),
+        finished: participants.iter().filter(|p| p.finished()).count(),
+        norms,
+        results,
+    }
+}
+
+fn p_text(p: f64) -> String {
+    if p < 1e-4 {
+        "p < 0.0001".into()
+    } else {
+        format!("p = {p:.4}")
+    }
+}
+
+impl fmt::Display for Analysis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "{} study participants, {} finished; norms: {}",
+            self.participants,
+            self.finished,
+            self.norms.join(", ")
+        )?;
+        writeln!(
+            f,
+            "values per participant and norm, from norms whose statements are in; cells: mean (sd, n)"
+        )?;
+        for r in &self.results {
+            writeln!(f, "\n{}: {}", r.measure.name, r.measure.description)?;
+            write!(f, "  {:<16} {:<11}", "scene", "instruction")?;
+            for n in &self.norms {
+                write!(f, " {n:>22}")?;
+            }
+            writeln!(f)?;
+            for ((scene, instruction), by_norm) in &r.means {
+                write!(f, "  {scene:<16} {instruction:<11}")?;
+                for n in &self.norms {
+                    match by_norm.get(n) {
+                        Some(s) => write!(
+                            f,
+                            " {:>22}",
+                            format!("{:.3} ({:.3}, {})", s.mean, s.sd, s.n)
+                        )?,
+                        None => write!(f, " {:>22}", "-")?,
+                    }
+                }
+                writeln!(f)?;
+            }
+            match &r.anova {
+                Ok((n, a)) => writeln!(
+                    f,
+                    "  repeated-measures ANOVA on the norm, {n} participants: F({}, {}) = {:.4}, {}",
+                    a.df_effect,
+                    a.df_error,
+                    a.f,
+                    p_text(a.p)
+                )?,
+                Err(why) => writeln!(f, "  no ANOVA: {why}")?,
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn three_conditions_against_sums_of_squares_by_hand() {
+        // By hand: grand mean 38/12; condition means 2, 3, 4.5 give SS_norm = 12.6667;
+        // subject means 2, 11/3, 4, 3 give SS_subjects = 7; SS_total = 142 - 38^2/12 = 21.6667;
+        // SS_error = 2. F = (12.6667 / 2) / (2 / 6) = 19 exactly, and for F(2, 6) the tail is
+        // (1 + 2F/6)^(-3) = (3/22)^3.
+        let rows = vec![
+            vec![1.0, 2.0, 3.0],
+            vec![2.0, 4.0, 5.0],
+            vec![3.0, 3.0, 6.0],
+            vec![2.0, 3.0, 4.0],
+        ];
+        let a = rm_anova(&rows).unwrap();
+        assert!((a.f - 19.0).abs() < 1e-10, "{a:?}");
+        assert_eq!((a.df_effect, a.df_error), (2.0, 6.0));
+        assert!((a.p - (3.0f64 / 22.0).powi(3)).abs() < 1e-10, "{a:?}");
+        assert_eq!(a.means, [2.0, 3.0, 4.5]);
+    }
+
+    #[test]
+    fn two_conditions_are_the_square_of_the_paired_t() {
+        // The paired t-test, computed here directly: d = a - b per subject, t = mean(d) /
+        // (sd(d) / sqrt(n)); F(1, n - 1) = t^2 and both tails agree.
+        let a = [5.0, 6.0, 4.0, 7.0, 6.0, 5.0, 3.0];
+        let b = [4.0, 4.0, 4.0, 5.0, 5.0, 3.0, 3.0];
+        let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
+        let n = d.len() as f64;
+        let md = d.iter().sum::<f64>() / n;
+        let sd = (d.iter().map(|v| (v - md).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let t = md / (sd / n.sqrt());
+        let rows: Vec<Vec<f64>> = a.iter().zip(&b).map(|(x, y)| vec![*x, *y]).collect();
+        let anova = rm_anova(&rows).unwrap();
+        assert!(
+            (anova.f - t * t).abs() < 1e-9 * t * t,
+            "{} vs {}",
+            anova.f,
+            t * t
+        );
+        assert_eq!((anova.df_effect, anova.df_error), (1.0, 6.0));
+        // d = 1, 2, 0, 2, 1, 2, 0: mean 8/7, sd^2 = (sum d^2 - 7 mean^2) / 6 = (14 - 64/7) / 6.
+        let by_hand = (8.0f64 / 7.0) / (((14.0f64 - 64.0 / 7.0) / 6.0).sqrt() / 7f64.sqrt());
+        assert!((t - by_hand).abs() < 1e-12);
+    }
+
+    #[test]
+    fn no_residual_variance_is_reported_not_divided_by() {
+        let rows = vec![vec![1.0, 2.0], vec![3.0, 4.0], vec![5.0, 6.0]];
+        let err = rm_anova(&rows).unwrap_err().to_string();
+        assert!(err.contains("no residual variance"), "{err}");
+    }
+
+    fn block(norm: &str, costs: &[f64], ratings: &[(u8, u8)], finished: bool) -> BlockData {
+        BlockData {
+            position: 0,
+            norm: norm.into(),
+            label: "A".into(),
+            costs: costs.iter().map(|c| Some(*c)).collect(),
+            true_costs: costs.iter().map(|c| Some(*c)).collect(),
+            weight_errors: costs.iter().map(|_| Some(0.5)).collect(),
+            waypoints: (0..costs.len().saturating_sub(1)).map(|k| k + 1).collect(),
+            ratings: ratings.to_vec(),
+            statements: vec![4; 6],
+            stopped_early: costs.len() < 6,
+            finished,
+        }
+    }
+
+    #[test]
+    fn cost_carries_the_last_plan_forward() {
+        let b = block("velocity", &[1.0, 0.5, 0.2], &[(5, 4), (6, 6)], true);
+        // Plans after corrections 1..5: 0.5, 0.2, then 0.2 three more times.
+        assert!((carried_cost(&b, 5).unwrap() - 1.3 / 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn means_per_condition_and_unfinished_norms_left_out() {
+        let person = |name: &str, scene: &str, e: f64, v: f64, finished: bool| ParticipantData {
+            participant: name.into(),
+            session: name.into(),
+            protocol: "paper".into(),
+            scene: scene.into(),
+            instruction: "largest".into(),
+            cell: Some(0),
+            max_corrections: 1,
+            scale: 7,
+            blocks: vec![
+                block("euclidean", &[1.0, e], &[(3, 3)], true),
+                block("velocity", &[1.0, v], &[(5, 5)], finished),
+            ],
+        };
+        let people = vec![
+            person("P1", "wide", 0.8, 0.4, true),
+            person("P2", "wide", 0.6, 0.3, true),
+            person("P3", "wide", 0.7, 0.1, false),
+        ];
+        let a = analyze(&people);
+        assert_eq!((a.participants, a.finished), (3, 2));
+        let cost = a.results.iter().find(|r| r.measure.name == "cost").unwrap();
+        let cell = &cost.means[&("wide".to_string(), "largest".to_string())];
+        assert_eq!(cell["euclidean"].n, 3);
+        assert!((cell["euclidean"].mean - 0.7).abs() < 1e-12);
+        assert_eq!(cell["velocity"].n, 2);
+        assert!((cell["velocity"].mean - 0.35).abs() < 1e-12);
+        // Only P1 and P2 have both norms finished.
+        let (n, anova) = cost.anova.as_ref().unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(*n, 2);
+        assert_eq!(anova.df_error, 1.0);
+        let text = a.to_string();
+        assert!(text.contains("F(1, 1)"), "{text}");
+    }
+}

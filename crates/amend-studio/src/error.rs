@@ -1,0 +1,110 @@
+//! The one error type of `amend-studio`, and how each kind of error answers over HTTP.
+
+use axum::Json;
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use thiserror::Error;
+
+/// Everything the studio can refuse or fail at. Variants that a request can cause carry the
+/// bad value and say what was expected; they answer 4xx. The others answer 500.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum StudioError {
+    /// A request that is malformed or carries a bad value (400).
+    #[error("{0}")]
+    BadRequest(String),
+    /// A request body above the size cap (413).
+    #[error("the request body is larger than the {limit} byte limit")]
+    TooLarge {
+        /// The cap, in bytes.
+        limit: usize,
+    },
+    /// A session, participant or route that does not exist (404).
+    #[error("{0}")]
+    NotFound(String),
+    /// A request that does not fit the session's state, e.g. ratings while correcting (409).
+    #[error("{0}")]
+    Conflict(String),
+    /// A valid request the robot cannot carry out, e.g. a cup position out of reach (422).
+    #[error("{0}")]
+    Unprocessable(String),
+    /// A protocol file that does not parse or holds a bad value.
+    #[error("protocol {file}: {message}")]
+    Protocol {
+        /// The file (or "built-in").
+        file: String,
+        /// What is wrong, naming the field.
+        message: String,
+    },
+    /// A scene that does not load.
+    #[error("scene {name}: {message}")]
+    Scene {
+        /// The scene's name or file.
+        name: String,
+        /// What the scene loader said.
+        message: String,
+    },
+    /// The study database.
+    #[error("database {context}: {source}")]
+    Database {
+        /// What was being done.
+        context: String,
+        /// SQLite's error.
+        #[source]
+        source: rusqlite::Error,
+    },
+    /// A database whose content is not what the studio wrote (a schema from elsewhere, a
+    /// hand-edited row).
+    #[error("database holds unexpected data: {0}")]
+    Corrupt(String),
+    /// Reading or writing a file, or binding the socket.
+    #[error("{context}: {source}")]
+    Io {
+        /// What was being done.
+        context: String,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A computation that should not fail did (a bug, reported rather than panicking).
+    #[error("internal error: {0}")]
+    Internal(String),
+}
+
+/// The result type of the studio.
+pub type Result<T, E = StudioError> = std::result::Result<T, E>;
+
+impl StudioError {
+    /// Wraps an SQLite error with what was being done.
+    pub(crate) fn db(context: impl Into<String>) -> impl FnOnce(rusqlite::Error) -> StudioError {
+        let context = context.into();
+        move |source| StudioError::Database { context, source }
+    }
+
+    /// The HTTP status this error answers with.
+    pub fn status(&self) -> StatusCode {
+        match self {
+            StudioError::BadRequest(_) => StatusCode::BAD_REQUEST,
+            StudioError::TooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            StudioError::NotFound(_) => StatusCode::NOT_FOUND,
+            StudioError::Conflict(_) => StatusCode::CONFLICT,
+            StudioError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            _ => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct ErrorBody {
+    error: String,
+}
+
+impl IntoResponse for StudioError {
+    fn into_response(self) -> Response {
+        let body = ErrorBody {
+            error: self.to_string(),
+        };
+        (self.status(), Json(body)).into_response()
+    }
+}

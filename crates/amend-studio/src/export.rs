@@ -1,0 +1,102 @@
+//! Tidy CSV of a study: one row per observation (participant x norm x iteration x measure).
+//!
+//! Columns: `participant, session, protocol, scene, instruction, cell, position, label, norm,
+//! iteration, measure, value`. `position` is the norm's place in the participant's order,
+//! `label` what the participant called it. Per-iteration measures have `iteration` 0 (the
+//! plan before any correction) or k (correction k and the plan after it); per-norm measures
+//! leave it empty. Measures:
+//!
+//! | measure | iteration | value |
+//! |---|---|---|
+//! | `normalized_cost` | 0..k | the plan's cost by the taught weights, goal 0, straight line 1 |
+//! | `true_cost` | 0..k | the plan's cost by the taught weights |
+//! | `weight_error` | 0..k | cosine distance of the weights to the taught ones |
+//! | `corrected_waypoint` | 1..k | the waypoint corrected |
+//! | `rating_corrected` | 1..k | "The corrected trajectory matches ..." (1..scale) |
+//! | `rating_planned` | 1..k | "The planned trajectory matches ..." (1..scale) |
+//! | `statement_1` .. `statement_6` | empty | the statements after the norm (1..scale) |
+//! | `corrections` | empty | corrections given under the norm |
+//! | `stopped_early` | empty | 1 if "It's right now" ended them, else 0 |
+//!
+//! Only study sessions are exported; exploration sessions are not part of the study.
+
+use std::io::Write;
+
+use crate::error::{Result, StudioError};
+use crate::study_data::ParticipantData;
+
+/// The header line.
+pub const COLUMNS: [&str; 12] = [
+    "participant",
+    "session",
+    "protocol",
+    "scene",
+    "instruction",
+    "cell",
+    "position",
+    "label",
+    "norm",
+    "iteration",
+    "measure",
+    "value",
+];
+
+/// Writes the participants' results as tidy CSV; returns the number of data rows.
+pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<usize> {
+    let mut writer = csv::Writer::from_writer(out);
+    let fail = |e: csv::Error| StudioError::Io {
+        context: "cannot write the CSV".into(),
+        source: std::io::Error::other(e),
+    };
+    writer.write_record(COLUMNS).map_err(fail)?;
+    let mut rows = 0;
+    for p in participants {
+        for b in &p.blocks {
+            let mut emit = |iteration: Option<usize>, measure: &str, value: String| {
+                rows += 1;
+                writer.write_record([
+                    p.participant.as_str(),
+                    p.session.as_str(),
+                    p.protocol.as_str(),
+                    p.scene.as_str(),
+                    p.instruction.as_str(),
+                    &p.cell.map(|c| c.to_string()).unwrap_or_default(),
+                    &b.position.to_string(),
+                    b.label.as_str(),
+                    b.norm.as_str(),
+                    &iteration.map(|i| i.to_string()).unwrap_or_default(),
+                    measure,
+                    &value,
+                ])
+            };
+            for (i, cost) in b.costs.iter().enumerate() {
+                for (measure, value) in [
+                    ("normalized_cost", cost),
+                    ("true_cost", &b.true_costs[i]),
+                    ("weight_error", &b.weight_errors[i]),
+                ] {
+                    if let Some(v) = value {
+                        emit(Some(i), measure, v.to_string()).map_err(fail)?;
+                    }
+                }
+            }
+            for (k, waypoint) in b.waypoints.iter().enumerate() {
+                emit(Some(k + 1), "corrected_waypoint", waypoint.to_string()).map_err(fail)?;
+            }
+            for (k, (corrected, planned)) in b.ratings.iter().enumerate() {
+                emit(Some(k + 1), "rating_corrected", corrected.to_string()).map_err(fail)?;
+                emit(Some(k + 1), "rating_planned", planned.to_string()).map_err(fail)?;
+            }
+            for (k, rating) in b.statements.iter().enumerate() {
+                emit(None, &format!("statement_{}", k + 1), rating.to_string()).map_err(fail)?;
+            }
+            emit(None, "corrections", b.waypoints.len().to_string()).map_err(fail)?;
+            emit(None, "stopped_early", u8::from(b.stopped_early).to_string()).map_err(fail)?;
+        }
+    }
+    writer.flush().map_err(|source| StudioError::Io {
+        context: "cannot write the CSV".into(),
+        source,
+    })?;
+    Ok(rows)
+}

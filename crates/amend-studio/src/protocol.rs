@@ -1,0 +1,433 @@
+//! The study protocol: a TOML file that mirrors the paper's design, checked on loading.
+//!
+//! Every field has a default, and the defaults are the paper's design, so an empty file means
+//! the same as `protocols/paper.toml` (tested). Unknown fields and bad values are refused with
+//! the field named.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use amend_core::Norm;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, StudioError};
+
+/// The paper's design, compiled in: `amend studio` uses it unless given `--protocol`.
+pub const PAPER_PROTOCOL: &str = include_str!("../protocols/paper.toml");
+
+/// The location instruction a participant gets (between subjects).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Instruction {
+    /// No instruction: correct where it makes sense to you.
+    Anywhere,
+    /// Correct where the plan and the goal differ most.
+    Largest,
+}
+
+impl fmt::Display for Instruction {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Instruction::Anywhere => "anywhere",
+            Instruction::Largest => "largest",
+        })
+    }
+}
+
+impl FromStr for Instruction {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "anywhere" => Ok(Instruction::Anywhere),
+            "largest" => Ok(Instruction::Largest),
+            other => Err(format!(
+                "unknown instruction '{other}', expected 'anywhere' or 'largest'"
+            )),
+        }
+    }
+}
+
+/// What participants read. Every text is shown verbatim.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Texts {
+    /// The task, shown throughout.
+    pub task: String,
+    /// Shown with the optimal trajectory at the start of every norm.
+    pub goal: String,
+    /// The "anywhere" location instruction.
+    pub anywhere: String,
+    /// The "largest" location instruction.
+    pub largest: String,
+    /// The first rating after each correction.
+    pub corrected: String,
+    /// The second rating after each correction.
+    pub planned: String,
+    /// Rated after each norm.
+    pub statements: Vec<String>,
+    /// The label of the lowest point of every scale.
+    pub disagree: String,
+    /// The label of the highest point of every scale.
+    pub agree: String,
+}
+
+impl Default for Texts {
+    fn default() -> Self {
+        Texts {
+            task: "Teach the robot how to carry the cup: close to the table, over the table, \
+                   and away from the laptop."
+                .into(),
+            goal: "This is how the robot should carry the cup. Watch it, then teach the robot \
+                   to move like this."
+                .into(),
+            anywhere: "Pick any waypoint you think needs correcting and drag the cup to where \
+                       it should be."
+                .into(),
+            largest: "Pick the waypoint where the robot's motion and the goal motion differ \
+                      the most, and drag the cup to where the goal has it."
+                .into(),
+            corrected: "The corrected trajectory matches the trajectory that I had in mind.".into(),
+            planned: "The planned trajectory matches the trajectory that I had in mind.".into(),
+            statements: vec![
+                "By the end, the robot understood how I wanted it to do the task.".into(),
+                "The robot's performance improved over time.".into(),
+                "I had to keep correcting the robot.".into(),
+                "It was easy to anticipate how the robot would respond to my corrections.".into(),
+                "It was easy to interact with the robot.".into(),
+                "I knew what to do to get the robot to perform the task correctly.".into(),
+            ],
+            disagree: "strongly disagree".into(),
+            agree: "strongly agree".into(),
+        }
+    }
+}
+
+/// The free exploration page (not part of the study).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Explore {
+    /// The norms offered for comparison, by name.
+    pub norms: Vec<String>,
+}
+
+impl Default for Explore {
+    fn default() -> Self {
+        Explore {
+            norms: ["euclidean", "velocity", "acceleration", "rbf:3"]
+                .map(String::from)
+                .to_vec(),
+        }
+    }
+}
+
+/// The protocol as written in TOML.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct ProtocolFile {
+    name: String,
+    waypoints: usize,
+    max_corrections: usize,
+    scale: u8,
+    norms: Vec<String>,
+    instructions: Vec<String>,
+    scenes: Vec<String>,
+    show_weights: bool,
+    beta: BTreeMap<String, f64>,
+    explore: Explore,
+    text: Texts,
+}
+
+impl Default for ProtocolFile {
+    fn default() -> Self {
+        ProtocolFile {
+            name: "paper".into(),
+            waypoints: 21,
+            max_corrections: 5,
+            scale: 7,
+            norms: vec!["euclidean".into(), "velocity".into()],
+            instructions: vec!["anywhere".into(), "largest".into()],
+            scenes: vec!["study-wide".into(), "study-conflict".into()],
+            show_weights: false,
+            beta: DEFAULT_BETA
+                .iter()
+                .map(|(n, b)| (n.to_string(), *b))
+                .collect(),
+            explore: Explore::default(),
+            text: Texts::default(),
+        }
+    }
+}
+
+/// The default learning rates, per norm: measured with simulated participants on the study
+/// scenes (`examples/study_beta.rs`; the figures are in docs/STUDIO.md).
+const DEFAULT_BETA: [(&str, f64); 4] = [
+    ("euclidean", 1000.0),
+    ("velocity", 100.0),
+    ("acceleration", 100.0),
+    ("rbf:3", 200.0),
+];
+
+/// A norm with the name it was given by.
+#[derive(Debug, Clone)]
+pub struct NamedNorm {
+    /// As written in the protocol (and stored in the database).
+    pub name: String,
+    /// The norm.
+    pub norm: Norm,
+    /// Its learning rate.
+    pub beta: f64,
+}
+
+/// A checked protocol.
+#[derive(Debug, Clone)]
+pub struct Protocol {
+    /// Names the study in the database; balance is kept among sessions of the same name.
+    pub name: String,
+    /// Waypoints n of every trajectory.
+    pub waypoints: usize,
+    /// Corrections per norm at most (the paper: 5).
+    pub max_corrections: usize,
+    /// Points of every rating scale (the paper: 7).
+    pub scale: u8,
+    /// The norms compared within subjects, each with its beta.
+    pub norms: Vec<NamedNorm>,
+    /// The location instructions assigned between subjects.
+    pub instructions: Vec<Instruction>,
+    /// The scenes assigned between subjects: built-in names or scene files.
+    pub scenes: Vec<String>,
+    /// Whether participants see the learned weights as bars.
+    pub show_weights: bool,
+    /// The norms of the exploration page, each with its beta.
+    pub explore_norms: Vec<NamedNorm>,
+    /// What participants read.
+    pub text: Texts,
+    /// The TOML this was read from, kept with every session.
+    pub source: String,
+}
+
+fn bad(file: &str, message: String) -> StudioError {
+    StudioError::Protocol {
+        file: file.to_string(),
+        message,
+    }
+}
+
+impl Protocol {
+    /// The paper's design (the compiled-in `protocols/paper.toml`).
+    pub fn paper() -> Self {
+        Self::from_toml_str(PAPER_PROTOCOL, "built-in paper protocol")
+            .expect("the built-in protocol is valid (tested)")
+    }
+
+    /// Reads and checks a protocol file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| StudioError::Io {
+            context: format!("cannot read the protocol {}", path.display()),
+            source,
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Parses and checks protocol TOML; `file` names it in errors.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self> {
+        let raw: ProtocolFile =
+            toml::from_str(text).map_err(|e| bad(file, e.message().to_string()))?;
+        let fail = |m: String| bad(file, m);
+        if raw.name.trim().is_empty() {
+            return Err(fail("name is empty, expected a name for the study".into()));
+        }
+        if !(3..=201).contains(&raw.waypoints) {
+            return Err(fail(format!(
+                "waypoints is {}, expected 3 to 201",
+                raw.waypoints
+            )));
+        }
+        if !(1..=50).contains(&raw.max_corrections) {
+            return Err(fail(format!(
+                "max_corrections is {}, expected 1 to 50",
+                raw.max_corrections
+            )));
+        }
+        if !(2..=11).contains(&raw.scale) {
+            return Err(fail(format!(
+                "scale is {}, expected 2 to 11 points",
+                raw.scale
+            )));
+        }
+        for (name, beta) in &raw.beta {
+            if !(beta.is_finite() && *beta > 0.0) {
+                return Err(fail(format!(
+                    "beta.\"{name}\" is {beta}, expected a finite number > 0"
+                )));
+            }
+        }
+        let named = |field: &str, names: &[String]| -> Result<Vec<NamedNorm>> {
+            if names.is_empty() {
+                return Err(fail(format!(
+                    "{field} is empty, expected at least one norm"
+                )));
+            }
+            let mut out: Vec<NamedNorm> = Vec::new();
+            for name in names {
+                let norm: Norm = name.parse().map_err(|e| fail(format!("{field}: {e}")))?;
+                if out.iter().any(|n| n.name == *name) {
+                    return Err(fail(format!("{field} names '{name}' twice")));
+                }
+                let beta = *raw.beta.get(name).ok_or_else(|| {
+                    fail(format!(
+                        "{field} names '{name}' but beta has no \"{name}\" entry (the learning rate of that norm)"
+                    ))
+                })?;
+                out.push(NamedNorm {
+                    name: name.clone(),
+                    norm,
+                    beta,
+                });
+            }
+            Ok(out)
+        };
+        let norms = named("norms", &raw.norms)?;
+        let explore_norms = named("explore.norms", &raw.explore.norms)?;
+        if raw.instructions.is_empty() {
+            return Err(fail(
+                "instructions is empty, expected \"anywhere\", \"largest\" or both".into(),
+            ));
+        }
+        let mut instructions = Vec::new();
+        for text in &raw.instructions {
+            let instruction: Instruction = text
+                .parse()
+                .map_err(|e| fail(format!("instructions: {e}")))?;
+            if instructions.contains(&instruction) {
+                return Err(fail(format!("instructions names '{text}' twice")));
+            }
+            instructions.push(instruction);
+        }
+        if raw.scenes.is_empty() {
+            return Err(fail("scenes is empty, expected at least one scene".into()));
+        }
+        for (k, scene) in raw.scenes.iter().enumerate() {
+            if raw.scenes[..k].contains(scene) {
+                return Err(fail(format!("scenes names '{scene}' twice")));
+            }
+        }
+        let t = &raw.text;
+        for (field, value) in [
+            ("text.task", &t.task),
+            ("text.goal", &t.goal),
+            ("text.anywhere", &t.anywhere),
+            ("text.largest", &t.largest),
+            ("text.corrected", &t.corrected),
+            ("text.planned", &t.planned),
+            ("text.disagree", &t.disagree),
+            ("text.agree", &t.agree),
+        ] {
+            if value.trim().is_empty() {
+                return Err(fail(format!("{field} is empty, expected the text to show")));
+            }
+        }
+        if t.statements.len() > 20 || t.statements.iter().any(|s| s.trim().is_empty()) {
+            return Err(fail(format!(
+                "text.statements has {} entries, expected at most 20 non-empty statements",
+                t.statements.len()
+            )));
+        }
+        Ok(Protocol {
+            name: raw.name,
+            waypoints: raw.waypoints,
+            max_corrections: raw.max_corrections,
+            scale: raw.scale,
+            norms,
+            instructions,
+            scenes: raw.scenes,
+            show_weights: raw.show_weights,
+            explore_norms,
+            text: raw.text,
+            source: text.to_string(),
+        })
+    }
+
+    /// The text of an instruction.
+    pub fn instruction_text(&self, instruction: Instruction) -> &str {
+        match instruction {
+            Instruction::Anywhere => &self.text.anywhere,
+            Instruction::Largest => &self.text.largest,
+        }
+    }
+
+    /// The exploration norm named `name`.
+    pub fn explore_norm(&self, name: &str) -> Result<&NamedNorm> {
+        self.explore_norms
+            .iter()
+            .find(|n| n.name == name)
+            .ok_or_else(|| {
+                StudioError::BadRequest(format!(
+                    "unknown norm '{name}', expected one of: {}",
+                    self.explore_norms
+                        .iter()
+                        .map(|n| n.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn refused(text: &str, needle: &str) {
+        let err = Protocol::from_toml_str(text, "test.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(needle), "{err:?} lacks {needle:?}");
+        assert!(err.contains("test.toml"), "{err}");
+    }
+
+    #[test]
+    fn the_paper_file_spells_out_the_defaults() {
+        let file: ProtocolFile = toml::from_str(PAPER_PROTOCOL).unwrap();
+        assert_eq!(file, ProtocolFile::default());
+        let empty: ProtocolFile = toml::from_str("").unwrap();
+        assert_eq!(empty, ProtocolFile::default());
+    }
+
+    #[test]
+    fn the_paper_design() {
+        let p = Protocol::paper();
+        let norms: Vec<&str> = p.norms.iter().map(|n| n.name.as_str()).collect();
+        assert_eq!(norms, ["euclidean", "velocity"]);
+        assert_eq!(
+            p.instructions,
+            [Instruction::Anywhere, Instruction::Largest]
+        );
+        assert_eq!(p.scenes, ["study-wide", "study-conflict"]);
+        assert_eq!((p.max_corrections, p.scale), (5, 7));
+        assert_eq!(p.text.statements.len(), 6);
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        refused("waypoints = 2", "waypoints is 2");
+        refused("max_corrections = 0", "max_corrections is 0");
+        refused("scale = 1", "scale is 1");
+        refused("norms = [\"manhattan\"]", "unknown norm 'manhattan'");
+        refused(
+            "norms = [\"velocity\", \"velocity\"]",
+            "names 'velocity' twice",
+        );
+        refused("norms = [\"jerk\"]", "beta has no \"jerk\" entry");
+        refused("beta = { euclidean = -1.0 }", "beta.\"euclidean\" is -1");
+        refused(
+            "instructions = [\"nowhere\"]",
+            "unknown instruction 'nowhere'",
+        );
+        refused("instructions = []", "instructions is empty");
+        refused("scenes = []", "scenes is empty");
+        refused("colour = \"red\"", "unknown field `colour`");
+        refused("[text]\ntask = \"\"", "text.task is empty");
+        refused("name = \"\"", "name is empty");
+    }
+}

@@ -1,0 +1,255 @@
+//! Starting a session: exploration with the studio's scene, or a study participant assigned to
+//! a balanced condition.
+
+use std::sync::{Arc, Mutex};
+
+use serde::Deserialize;
+
+use super::{Block, Mode, Phase, Session, with_store};
+use crate::assignment;
+use crate::error::{Result, StudioError};
+use crate::protocol::Protocol;
+use crate::store::{NewSession, PlanRow, Store};
+use crate::world::SceneWorld;
+
+/// `POST /api/sessions`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CreateRequest {
+    /// "explore" or "study".
+    pub mode: String,
+    /// The participant's label (study only): 1 to 40 letters, digits, spaces, '.', '_' or '-'.
+    #[serde(default)]
+    pub participant: Option<String>,
+}
+
+/// A fresh random token: 128 bits from the operating system's generator, in hex.
+fn new_token() -> String {
+    format!("{:032x}", rand::random::<u128>())
+}
+
+fn check_participant(label: &str) -> Result<&str> {
+    let label = label.trim();
+    let ok = (1..=40).contains(&label.chars().count())
+        && label
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, ' ' | '.' | '_' | '-'));
+    if ok {
+        Ok(label)
+    } else {
+        Err(StudioError::BadRequest(format!(
+            "participant '{}' is not a valid label: expected 1 to 40 letters, digits, spaces, '.', '_' or '-'",
+            label.chars().take(60).collect::<String>()
+        )))
+    }
+}
+
+/// The participant-facing name of the block at `position`: "A", "B", ...
+fn label(position: usize) -> String {
+    let letter = (b'A' + (position % 26) as u8) as char;
+    letter.to_string()
+}
+
+impl Session {
+    /// Starts a session as `request` asks: `explore` in `explore_world`, or `study` in the
+    /// condition the balanced assignment gives the next participant (`study_worlds` are the
+    /// protocol's scenes, in order).
+    pub fn create(
+        request: &CreateRequest,
+        protocol: &Arc<Protocol>,
+        explore_world: &Arc<SceneWorld>,
+        study_worlds: &[Arc<SceneWorld>],
+        store: &Mutex<Store>,
+    ) -> Result<Session> {
+        match request.mode.as_str() {
+            "explore" => {
+                if request.participant.is_some() {
+                    return Err(StudioError::BadRequest(
+                        "participant: exploration sessions have no participant; leave it out"
+                            .into(),
+                    ));
+                }
+                Self::create_explore(protocol, explore_world, store)
+            }
+            "study" => {
+                let participant = request.participant.as_deref().ok_or_else(|| {
+                    StudioError::BadRequest(
+                        "participant is missing: a study session needs the participant's label"
+                            .into(),
+                    )
+                })?;
+                Self::create_study(
+                    protocol,
+                    study_worlds,
+                    check_participant(participant)?,
+                    store,
+                )
+            }
+            other => Err(StudioError::BadRequest(format!(
+                "mode '{}' is unknown, expected 'explore' or 'study'",
+                other.chars().take(60).collect::<String>()
+            ))),
+        }
+    }
+
+    fn create_explore(
+        protocol: &Arc<Protocol>,
+        world: &Arc<SceneWorld>,
+        store: &Mutex<Store>,
+    ) -> Result<Session> {
+        let first = protocol.explore_norms[0].clone();
+        let blocks = vec![Block {
+            norm: first,
+            label: String::new(),
+        }];
+        Self::start(Mode::Explore, None, None, protocol, world, blocks, store)
+    }
+
+    fn create_study(
+        protocol: &Arc<Protocol>,
+        worlds: &[Arc<SceneWorld>],
+        participant: &str,
+        store: &Mutex<Store>,
+    ) -> Result<Session> {
+        if worlds.len() != protocol.scenes.len() {
+            return Err(StudioError::Internal(format!(
+                "{} scenes loaded for a protocol of {}",
+                worlds.len(),
+                protocol.scenes.len()
+            )));
+        }
+        // Assignment and creation under one lock, so that two participants enrolled at once
+        // cannot both take the same emptiest cell.
+        let mut guard = store.lock().unwrap_or_else(|p| p.into_inner());
+        if guard
+            .participant_token(&protocol.name, participant)?
+            .is_some()
+        {
+            return Err(StudioError::Conflict(format!(
+                "participant '{participant}' already has a session in study '{}': resume it from the session list",
+                protocol.name
+            )));
+        }
+        let counts = guard.cell_counts(&protocol.name)?;
+        let condition = assignment::next(protocol, &counts);
+        let blocks = condition
+            .order
+            .iter()
+            .enumerate()
+            .map(|(position, &k)| Block {
+                norm: protocol.norms[k].clone(),
+                label: label(position),
+            })
+            .collect();
+        let world = &worlds[condition.scene];
+        let session = Self::start_with(
+            Mode::Study,
+            Some(participant),
+            Some((condition.instruction, condition.cell)),
+            protocol,
+            world,
+            blocks,
+            &mut guard,
+        )?;
+        Ok(session)
+    }
+
+    fn start(
+        mode: Mode,
+        participant: Option<&str>,
+        condition: Option<(crate::protocol::Instruction, usize)>,
+        protocol: &Arc<Protocol>,
+        world: &Arc<SceneWorld>,
+        blocks: Vec<Block>,
+        store: &Mutex<Store>,
+    ) -> Result<Session> {
+        with_store(store, |s| {
+            Self::start_with(mode, participant, condition, protocol, world, blocks, s)
+        })
+    }
+
+    fn start_with(
+        mode: Mode,
+        participant: Option<&str>,
+        condition: Option<(crate::protocol::Instruction, usize)>,
+        protocol: &Arc<Protocol>,
+        world: &Arc<SceneWorld>,
+        blocks: Vec<Block>,
+        store: &mut Store,
+    ) -> Result<Session> {
+        let token = new_token();
+        let weights = vec![0.0; world.feature_names().len()];
+        let first = world.plan(&weights, None)?;
+        let instruction_text = condition.map(|(i, _)| i.to_string());
+        let new = NewSession {
+            token: &token,
+            mode: mode.as_str(),
+            participant,
+            protocol: (&protocol.name, &protocol.source),
+            scene: (world.name(), world.toml()),
+            condition: condition.map(|(_, cell)| (instruction_text.as_deref().unwrap_or(""), cell)),
+            waypoints: world.waypoints(),
+            features: world.feature_names(),
+            truth: world.truth(),
+            goal: world.goal(),
+            blocks: blocks
+                .iter()
+                .map(|b| (b.norm.name.as_str(), b.label.as_str(), b.norm.beta))
+                .collect(),
+        };
+        let row = PlanRow {
+            block: 0,
+            iteration: 0,
+            weights: &weights,
+            trajectory: &first.trajectory,
+            success: first.success,
+            status: &first.status,
+            score: world.score(&weights, &first.trajectory),
+            ms: first.ms,
+        };
+        let id = store.create_session(&new, &row)?;
+        let phase = match mode {
+            Mode::Explore => {
+                store.begin_block(id, 0)?;
+                Phase::Correct
+            }
+            Mode::Study => Phase::Goal,
+        };
+        Ok(Session {
+            id,
+            token,
+            mode,
+            participant: participant.map(String::from),
+            instruction: condition.map(|(i, _)| i),
+            protocol: Arc::clone(protocol),
+            world: Arc::clone(world),
+            blocks,
+            block: 0,
+            phase,
+            iteration: 0,
+            plan: first.trajectory,
+            weights,
+            corrected: None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn participant_labels_are_checked() {
+        assert_eq!(check_participant("  P07 ").unwrap(), "P07");
+        assert!(check_participant("").is_err());
+        let err = check_participant("<script>").unwrap_err().to_string();
+        assert!(err.contains("'<script>'"), "{err}");
+        assert!(check_participant(&"x".repeat(41)).is_err());
+    }
+
+    #[test]
+    fn blocks_are_lettered() {
+        assert_eq!(label(0), "A");
+        assert_eq!(label(1), "B");
+    }
+}

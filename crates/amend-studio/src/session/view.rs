@@ -1,0 +1,172 @@
+//! What the page is told about a session. A study participant's view never names a norm and
+//! shows weights only if the protocol says so.
+
+use amend_core::Trajectory;
+use serde::Serialize;
+
+use super::{Mode, Phase, Session};
+use crate::error::Result;
+use crate::world::{ArmPose, Geometry, PlanScore};
+
+/// Configurations drawn per segment when the arm moves along a trajectory.
+pub const ANIMATION_SUBSTEPS: usize = 4;
+
+/// A trajectory as the page draws it.
+#[derive(Debug, Clone, Serialize)]
+pub struct PathView {
+    /// The waypoints' joint values.
+    pub waypoints: Vec<Vec<f64>>,
+    /// The cup's position at every waypoint.
+    pub tips: Vec<[f64; 3]>,
+    /// The arm at every waypoint and between them: waypoint t is pose `t * substeps`.
+    pub poses: Vec<ArmPose>,
+    /// Poses per segment.
+    pub substeps: usize,
+}
+
+/// The learned weights, as bars.
+#[derive(Debug, Clone, Serialize)]
+pub struct WeightsView {
+    /// Feature names.
+    pub names: Vec<String>,
+    /// Current weights.
+    pub values: Vec<f64>,
+    /// The weights being taught, if known.
+    pub truth: Option<Vec<f64>>,
+}
+
+/// The current part of a study.
+#[derive(Debug, Clone, Serialize)]
+pub struct BlockView {
+    /// 0-based position.
+    pub position: usize,
+    /// Number of parts.
+    pub count: usize,
+    /// The participant-facing name ("A", "B"); empty when exploring.
+    pub label: String,
+}
+
+/// What participants read and rate.
+#[derive(Debug, Clone, Serialize)]
+pub struct TextView {
+    /// The task.
+    pub task: String,
+    /// Shown with the goal.
+    pub goal: String,
+    /// The location instruction (study only).
+    pub instruction: Option<String>,
+    /// The two per-iteration ratings.
+    pub ratings: [String; 2],
+    /// The block statements.
+    pub statements: Vec<String>,
+    /// Scale anchors.
+    pub disagree: String,
+    /// Scale anchors.
+    pub agree: String,
+}
+
+/// `GET /api/sessions/{token}` and the answer to every action but drag.
+#[derive(Debug, Clone, Serialize)]
+pub struct SessionView {
+    /// The session's token.
+    pub token: String,
+    /// "explore" or "study".
+    pub mode: &'static str,
+    /// The participant.
+    pub participant: Option<String>,
+    /// Where the session is.
+    pub phase: Phase,
+    /// The current part.
+    pub block: BlockView,
+    /// Corrections so far in this part (the plan shown is iteration `iteration`).
+    pub iteration: usize,
+    /// Corrections allowed per part (study), or none.
+    pub max_corrections: Option<usize>,
+    /// Points of the rating scales.
+    pub scale: u8,
+    /// Texts.
+    pub text: TextView,
+    /// The static scene.
+    pub scene: Geometry,
+    /// The current plan.
+    pub plan: PathView,
+    /// The optimal trajectory, if the scene has one.
+    pub goal: Option<PathView>,
+    /// The last correction's extrapolated trajectory (while rating; after a correction when
+    /// exploring).
+    pub corrected: Option<PathView>,
+    /// The weights, when shown.
+    pub weights: Option<WeightsView>,
+    /// The norms to choose from (exploration only).
+    pub norms: Option<Vec<String>>,
+    /// The plan's cost by the taught weights (exploration only).
+    pub score: Option<PlanScore>,
+    /// Milliseconds spent planning, when this answers a correction.
+    pub plan_ms: Option<f64>,
+}
+
+impl Session {
+    fn path(&self, xi: &Trajectory) -> Result<PathView> {
+        Ok(PathView {
+            waypoints: xi.to_rows(),
+            tips: self.world.tip_path(xi)?,
+            poses: self.world.animation(xi, ANIMATION_SUBSTEPS)?,
+            substeps: ANIMATION_SUBSTEPS,
+        })
+    }
+
+    /// The session as the page sees it.
+    pub fn view(&self) -> Result<SessionView> {
+        let exploring = self.mode == Mode::Explore;
+        let text = &self.protocol.text;
+        let block = &self.blocks[self.block];
+        let weights = (exploring || self.protocol.show_weights).then(|| WeightsView {
+            names: self.world.feature_names().to_vec(),
+            values: self.weights.clone(),
+            truth: self.world.truth().map(<[f64]>::to_vec),
+        });
+        Ok(SessionView {
+            token: self.token.clone(),
+            mode: self.mode.as_str(),
+            participant: self.participant.clone(),
+            phase: self.phase,
+            block: BlockView {
+                position: self.block,
+                count: self.blocks.len(),
+                label: block.label.clone(),
+            },
+            iteration: self.iteration,
+            max_corrections: (!exploring).then_some(self.protocol.max_corrections),
+            scale: self.protocol.scale,
+            text: TextView {
+                task: text.task.clone(),
+                goal: text.goal.clone(),
+                instruction: self
+                    .instruction
+                    .map(|i| self.protocol.instruction_text(i).to_string()),
+                ratings: [text.corrected.clone(), text.planned.clone()],
+                statements: text.statements.clone(),
+                disagree: text.disagree.clone(),
+                agree: text.agree.clone(),
+            },
+            scene: self.world.geometry().clone(),
+            plan: self.path(&self.plan)?,
+            goal: self.world.goal().map(|g| self.path(g)).transpose()?,
+            corrected: self.corrected.as_ref().map(|c| self.path(c)).transpose()?,
+            weights,
+            norms: exploring.then(|| {
+                self.protocol
+                    .explore_norms
+                    .iter()
+                    .map(|n| n.name.clone())
+                    .collect()
+            }),
+            score: if exploring {
+                self.world.score(&self.weights, &self.plan)
+            } else {
+                None
+            },
+            plan_ms: None,
+        })
+    }
+}

@@ -1,0 +1,774 @@
+//! The study database: every event of every session, written to SQLite as it happens.
+//!
+//! The database runs in WAL mode with `synchronous = NORMAL`: a transaction is in the log file
+//! when its commit returns, so a killed server loses nothing it committed (an operating-system
+//! crash or power loss may lose the last few). Each user action is one transaction (a
+//! correction and the plan it led to commit together), so a session always resumes from a
+//! consistent state. The schema is in [`SCHEMA`] and documented in docs/STUDIO.md.
+
+use std::path::Path;
+
+use amend_core::Trajectory;
+use rusqlite::{Connection, OptionalExtension, Transaction, params};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use crate::error::{Result, StudioError};
+use crate::world::PlanScore;
+
+/// The schema version this build writes (`PRAGMA user_version`).
+pub const SCHEMA_VERSION: i64 = 1;
+
+/// Every table. Times are UTC, ISO 8601 with milliseconds. JSON columns hold arrays of numbers
+/// or trajectories `{"waypoints": [[...], ...]}`; weights and features are in the order of the
+/// session's `features`.
+pub const SCHEMA: &str = r#"
+CREATE TABLE sessions (
+    id            INTEGER PRIMARY KEY,
+    token         TEXT NOT NULL UNIQUE,
+    mode          TEXT NOT NULL CHECK (mode IN ('explore', 'study')),
+    participant   TEXT,
+    protocol      TEXT NOT NULL,
+    protocol_toml TEXT NOT NULL,
+    scene         TEXT NOT NULL,
+    scene_toml    TEXT NOT NULL,
+    instruction   TEXT,
+    cell          INTEGER,
+    waypoints     INTEGER NOT NULL,
+    features      TEXT NOT NULL,
+    truth         TEXT,
+    goal          TEXT,
+    created_at    TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+    finished_at   TEXT
+);
+CREATE UNIQUE INDEX sessions_participant ON sessions (protocol, participant)
+    WHERE mode = 'study';
+
+CREATE TABLE blocks (
+    session_id  INTEGER NOT NULL REFERENCES sessions (id),
+    position    INTEGER NOT NULL,
+    norm        TEXT NOT NULL,
+    label       TEXT NOT NULL,
+    beta        REAL NOT NULL,
+    started_at  TEXT,
+    stopped_at  TEXT,
+    stop_reason TEXT CHECK (stop_reason IN ('right-now', 'limit')),
+    finished_at TEXT,
+    PRIMARY KEY (session_id, position)
+);
+
+CREATE TABLE plans (
+    session_id      INTEGER NOT NULL REFERENCES sessions (id),
+    block           INTEGER NOT NULL,
+    iteration       INTEGER NOT NULL,
+    weights         TEXT NOT NULL,
+    trajectory      TEXT NOT NULL,
+    success         INTEGER NOT NULL,
+    status          TEXT NOT NULL,
+    true_cost       REAL,
+    normalized_cost REAL,
+    weight_error    REAL,
+    plan_ms         REAL NOT NULL,
+    created_at      TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+    PRIMARY KEY (session_id, block, iteration)
+);
+
+CREATE TABLE previews (
+    id               INTEGER PRIMARY KEY,
+    session_id       INTEGER NOT NULL REFERENCES sessions (id),
+    block            INTEGER NOT NULL,
+    iteration        INTEGER NOT NULL,
+    waypoint         INTEGER NOT NULL,
+    source           TEXT NOT NULL CHECK (source IN ('cup', 'joints')),
+    cup              TEXT,
+    q                TEXT NOT NULL,
+    orientation_kept INTEGER NOT NULL,
+    norm             TEXT NOT NULL,
+    corrected        TEXT NOT NULL,
+    ik_ms            REAL NOT NULL,
+    extrapolate_ms   REAL NOT NULL,
+    total_ms         REAL NOT NULL,
+    created_at       TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+
+CREATE TABLE corrections (
+    session_id     INTEGER NOT NULL REFERENCES sessions (id),
+    block          INTEGER NOT NULL,
+    iteration      INTEGER NOT NULL,
+    waypoint       INTEGER NOT NULL,
+    q              TEXT NOT NULL,
+    norm           TEXT NOT NULL,
+    beta           REAL NOT NULL,
+    corrected      TEXT NOT NULL,
+    phi_planned    TEXT NOT NULL,
+    phi_corrected  TEXT NOT NULL,
+    weights_before TEXT NOT NULL,
+    weights_after  TEXT NOT NULL,
+    created_at     TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+    PRIMARY KEY (session_id, block, iteration)
+);
+
+CREATE TABLE ratings (
+    session_id INTEGER NOT NULL REFERENCES sessions (id),
+    block      INTEGER NOT NULL,
+    iteration  INTEGER NOT NULL,
+    corrected  INTEGER NOT NULL,
+    planned    INTEGER NOT NULL,
+    created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+    PRIMARY KEY (session_id, block, iteration)
+);
+
+CREATE TABLE statements (
+    session_id INTEGER NOT NULL REFERENCES sessions (id),
+    block      INTEGER NOT NULL,
+    item       INTEGER NOT NULL,
+    statement  TEXT NOT NULL,
+    rating     INTEGER NOT NULL,
+    created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+    PRIMARY KEY (session_id, block, item)
+);
+
+CREATE TABLE timings (
+    id         INTEGER PRIMARY KEY,
+    session_id INTEGER NOT NULL REFERENCES sessions (id),
+    kind       TEXT NOT NULL CHECK (kind IN ('drag', 'commit')),
+    ms         REAL NOT NULL,
+    created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+"#;
+
+/// A new session's row and its blocks.
+#[derive(Debug, Clone)]
+pub struct NewSession<'a> {
+    /// The session's URL token.
+    pub token: &'a str,
+    /// "explore" or "study".
+    pub mode: &'a str,
+    /// The participant's label (study only).
+    pub participant: Option<&'a str>,
+    /// The protocol's name and its TOML.
+    pub protocol: (&'a str, &'a str),
+    /// The scene's name and its TOML.
+    pub scene: (&'a str, &'a str),
+    /// The location instruction and the assignment cell (study only).
+    pub condition: Option<(&'a str, usize)>,
+    /// Waypoints per trajectory.
+    pub waypoints: usize,
+    /// The learned features' names.
+    pub features: &'a [String],
+    /// The true weights, if the scene has them.
+    pub truth: Option<&'a [f64]>,
+    /// The goal trajectory, if any.
+    pub goal: Option<&'a Trajectory>,
+    /// The blocks: norm name, participant-facing label, beta.
+    pub blocks: Vec<(&'a str, &'a str, f64)>,
+}
+
+/// A plan to record.
+#[derive(Debug, Clone)]
+pub struct PlanRow<'a> {
+    /// The block's position.
+    pub block: usize,
+    /// The iteration (0 = planned with w_0 = 0).
+    pub iteration: usize,
+    /// The weights planned with.
+    pub weights: &'a [f64],
+    /// The plan.
+    pub trajectory: &'a Trajectory,
+    /// Whether the planner converged.
+    pub success: bool,
+    /// The planner's status.
+    pub status: &'a str,
+    /// Its true cost, if known.
+    pub score: Option<PlanScore>,
+    /// Planning time, ms.
+    pub ms: f64,
+}
+
+/// An extrapolation shown while dragging.
+#[derive(Debug, Clone)]
+pub struct PreviewRow<'a> {
+    /// The block's position.
+    pub block: usize,
+    /// The iteration of the plan being corrected.
+    pub iteration: usize,
+    /// The corrected waypoint.
+    pub waypoint: usize,
+    /// The cup target, when the cup was dragged (None for joint sliders).
+    pub cup: Option<[f64; 3]>,
+    /// The corrected configuration.
+    pub q: &'a [f64],
+    /// Whether IK kept the cup's orientation.
+    pub orientation_kept: bool,
+    /// The norm's name.
+    pub norm: &'a str,
+    /// The extrapolated trajectory.
+    pub corrected: &'a Trajectory,
+    /// IK time, ms.
+    pub ik_ms: f64,
+    /// Extrapolation time, ms.
+    pub extrapolate_ms: f64,
+    /// The request's whole server time before this write, ms.
+    pub total_ms: f64,
+}
+
+/// A committed correction.
+#[derive(Debug, Clone)]
+pub struct CorrectionRow<'a> {
+    /// The block's position.
+    pub block: usize,
+    /// The iteration of the plan corrected (the new plan is iteration + 1).
+    pub iteration: usize,
+    /// The corrected waypoint.
+    pub waypoint: usize,
+    /// Its corrected configuration.
+    pub q: &'a [f64],
+    /// The norm's name and beta.
+    pub norm: (&'a str, f64),
+    /// The extrapolated trajectory xibar.
+    pub corrected: &'a Trajectory,
+    /// phi(xi) and phi(xibar).
+    pub phi: (&'a [f64], &'a [f64]),
+    /// The weights before and after the update.
+    pub weights: (&'a [f64], &'a [f64]),
+}
+
+/// A session as stored.
+#[derive(Debug, Clone)]
+pub struct StoredSession {
+    /// Its row id.
+    pub id: i64,
+    /// Its token.
+    pub token: String,
+    /// "explore" or "study".
+    pub mode: String,
+    /// The participant.
+    pub participant: Option<String>,
+    /// The protocol's TOML.
+    pub protocol_toml: String,
+    /// The scene's name and TOML.
+    pub scene: (String, String),
+    /// The location instruction (study).
+    pub instruction: Option<String>,
+    /// Waypoints per trajectory.
+    pub waypoints: usize,
+    /// Its blocks, in order.
+    pub blocks: Vec<StoredBlock>,
+}
+
+/// A block as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredBlock {
+    /// The norm's name.
+    pub norm: String,
+    /// The participant-facing label.
+    pub label: String,
+    /// beta.
+    pub beta: f64,
+    /// Whether the participant has left the goal display.
+    pub started: bool,
+    /// Whether corrections have ended.
+    pub stopped: bool,
+    /// Whether its statements are in.
+    pub finished: bool,
+}
+
+/// A stored plan.
+#[derive(Debug, Clone)]
+pub struct StoredPlan {
+    /// Its iteration.
+    pub iteration: usize,
+    /// The weights planned with.
+    pub weights: Vec<f64>,
+    /// The plan.
+    pub trajectory: Trajectory,
+}
+
+/// One line of the session list.
+#[derive(Debug, Clone, Serialize)]
+pub struct SessionSummary {
+    /// The token.
+    pub token: String,
+    /// "explore" or "study".
+    pub mode: String,
+    /// The participant.
+    pub participant: Option<String>,
+    /// When it started.
+    pub created_at: String,
+    /// Whether it is finished.
+    pub finished: bool,
+}
+
+/// The database.
+pub struct Store {
+    conn: Connection,
+}
+
+impl std::fmt::Debug for Store {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Store").finish_non_exhaustive()
+    }
+}
+
+pub(crate) fn to_json<T: Serialize + ?Sized>(value: &T) -> String {
+    serde_json::to_string(value).expect("numbers and trajectories serialise")
+}
+
+pub(crate) fn from_json<T: DeserializeOwned>(text: &str, what: &str) -> Result<T> {
+    serde_json::from_str(text).map_err(|e| StudioError::Corrupt(format!("{what}: {e}")))
+}
+
+/// Opens `path` (creating it if absent) with the studio's settings and checks the schema.
+pub fn open_connection(path: &Path) -> Result<Connection> {
+    let context = || format!("{}", path.display());
+    let conn = Connection::open(path).map_err(StudioError::db(format!("open {}", context())))?;
+    conn.busy_timeout(std::time::Duration::from_secs(5))
+        .map_err(StudioError::db("set busy timeout"))?;
+    let mode: String = conn
+        .pragma_update_and_check(None, "journal_mode", "WAL", |row| row.get(0))
+        .map_err(StudioError::db(format!("switch {} to WAL", context())))?;
+    if !mode.eq_ignore_ascii_case("wal") {
+        return Err(StudioError::Corrupt(format!(
+            "{} did not switch to WAL mode (journal mode {mode})",
+            context()
+        )));
+    }
+    conn.pragma_update(None, "synchronous", "NORMAL")
+        .map_err(StudioError::db("set synchronous"))?;
+    conn.pragma_update(None, "foreign_keys", "ON")
+        .map_err(StudioError::db("enable foreign keys"))?;
+    let version: i64 = conn
+        .pragma_query_value(None, "user_version", |row| row.get(0))
+        .map_err(StudioError::db("read the schema version"))?;
+    match version {
+        0 => {
+            let tables: i64 = conn
+                .query_row("SELECT count(*) FROM sqlite_master", [], |r| r.get(0))
+                .map_err(StudioError::db("inspect the schema"))?;
+            if tables > 0 {
+                return Err(StudioError::Corrupt(format!(
+                    "{} holds {tables} tables of something else (no studio schema version); use another --db file",
+                    context()
+                )));
+            }
+            conn.execute_batch(&format!(
+                "BEGIN; {SCHEMA} PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;"
+            ))
+            .map_err(StudioError::db("create the schema"))?;
+        }
+        SCHEMA_VERSION => {}
+        other => {
+            return Err(StudioError::Corrupt(format!(
+                "{} has schema version {other}, this studio reads version {SCHEMA_VERSION}",
+                context()
+            )));
+        }
+    }
+    Ok(conn)
+}
+
+fn insert_plan(tx: &Transaction<'_>, session: i64, plan: &PlanRow<'_>) -> Result<()> {
+    tx.execute(
+        "INSERT INTO plans (session_id, block, iteration, weights, trajectory, success, status,
+                            true_cost, normalized_cost, weight_error, plan_ms)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+        params![
+            session,
+            plan.block,
+            plan.iteration,
+            to_json(plan.weights),
+            to_json(plan.trajectory),
+            plan.success,
+            plan.status,
+            plan.score.map(|s| s.true_cost),
+            plan.score.map(|s| s.normalized_cost),
+            plan.score.map(|s| s.weight_error),
+            plan.ms,
+        ],
+    )
+    .map_err(StudioError::db("record a plan"))?;
+    Ok(())
+}
+
+impl Store {
+    /// Opens (or creates) the database at `path`.
+    pub fn open(path: &Path) -> Result<Self> {
+        Ok(Store {
+            conn: open_connection(path)?,
+        })
+    }
+
+    fn transaction(&mut self) -> Result<Transaction<'_>> {
+        self.conn
+            .transaction()
+            .map_err(StudioError::db("begin a transaction"))
+    }
+
+    fn commit(tx: Transaction<'_>, what: &str) -> Result<()> {
+        tx.commit()
+            .map_err(StudioError::db(format!("commit {what}")))
+    }
+
+    /// How many study sessions of protocol `protocol` each cell holds (`counts[cell]`).
+    pub fn cell_counts(&self, protocol: &str) -> Result<Vec<usize>> {
+        let mut stmt = self
+            .conn
+            .prepare(
+                "SELECT cell, count(*) FROM sessions
+                 WHERE mode = 'study' AND protocol = ?1 AND cell IS NOT NULL GROUP BY cell",
+            )
+            .map_err(StudioError::db("count participants per cell"))?;
+        let rows = stmt
+            .query_map([protocol], |r| {
+                Ok((r.get::<_, i64>(0)?, r.get::<_, i64>(1)?))
+            })
+            .map_err(StudioError::db("count participants per cell"))?;
+        let mut counts = Vec::new();
+        for row in rows {
+            let (cell, n) = row.map_err(StudioError::db("count participants per cell"))?;
+            let cell =
+                usize::try_from(cell).map_err(|_| StudioError::Corrupt(format!("cell {cell}")))?;
+            if counts.len() <= cell {
+                counts.resize(cell + 1, 0);
+            }
+            counts[cell] = n as usize;
+        }
+        Ok(counts)
+    }
+
+    /// The token of the study session of `participant` under `protocol`, if there is one.
+    pub fn participant_token(&self, protocol: &str, participant: &str) -> Result<Option<String>> {
+        self.conn
+            .query_row(
+                "SELECT token FROM sessions WHERE mode = 'study' AND protocol = ?1 AND participant = ?2",
+                [protocol, participant],
+                |r| r.get(0),
+            )
+            .optional()
+            .map_err(StudioError::db("look up a participant"))
+    }
+
+    /// Creates a session, its blocks and its first plan in one transaction; returns its id.
+    pub fn create_session(&mut self, new: &NewSession<'_>, first: &PlanRow<'_>) -> Result<i64> {
+        let tx = self.transaction()?;
+        tx.execute(
+            "INSERT INTO sessions (token, mode, participant, protocol, protocol_toml, scene,
+                                   scene_toml, instruction, cell, waypoints, features, truth, goal)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
+            params![
+                new.token,
+                new.mode,
+                new.participant,
+                new.protocol.0,
+                new.protocol.1,
+                new.scene.0,
+                new.scene.1,
+                new.condition.map(|c| c.0),
+                new.condition.map(|c| c.1),
+                new.waypoints,
+                to_json(new.features),
+                new.truth.map(to_json),
+                new.goal.map(to_json),
+            ],
+        )
+        .map_err(StudioError::db("record a new session"))?;
+        let id = tx.last_insert_rowid();
+        for (position, (norm, label, beta)) in new.blocks.iter().enumerate() {
+            tx.execute(
+                "INSERT INTO blocks (session_id, position, norm, label, beta) VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![id, position, norm, label, beta],
+            )
+            .map_err(StudioError::db("record a block"))?;
+        }
+        insert_plan(&tx, id, first)?;
+        Self::commit(tx, "a new session")?;
+        Ok(id)
+    }
+
+    /// Marks the start of corrections in a block (the participant has seen the goal).
+    pub fn begin_block(&mut self, session: i64, block: usize) -> Result<()> {
+        self.conn
+            .execute(
+                "UPDATE blocks SET started_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+                 WHERE session_id = ?1 AND position = ?2",
+                params![session, block],
+            )
+            .map_err(StudioError::db("record the start of a block"))?;
+        Ok(())
+    }
+
+    /// Records an extrapolation shown while dragging; returns its id.
+    pub fn insert_preview(&mut self, session: i64, p: &PreviewRow<'_>) -> Result<i64> {
+        self.conn
+            .execute(
+                "INSERT INTO previews (session_id, block, iteration, waypoint, source, cup, q,
+                                       orientation_kept, norm, corrected, ik_ms, extrapolate_ms, total_ms)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
+                params![
+                    session,
+                    p.block,
+                    p.iteration,
+                    p.waypoint,
+                    if p.cup.is_some() { "cup" } else { "joints" },
+                    p.cup.as_ref().map(to_json),
+                    to_json(p.q),
+                    p.orientation_kept,
+                    p.norm,
+                    to_json(p.corrected),
+                    p.ik_ms,
+                    p.extrapolate_ms,
+                    p.total_ms,
+                ],
+            )
+            .map_err(StudioError::db("record a preview"))?;
+        Ok(self.conn.last_insert_rowid())
+    }
+
+    /// Records a correction and the plan it led to, together.
+    pub fn commit_correction(
+        &mut self,
+        session: i64,
+        c: &CorrectionRow<'_>,
+        plan: &PlanRow<'_>,
+    ) -> Result<()> {
+        let tx = self.transaction()?;
+        tx.execute(
+            "INSERT INTO corrections (session_id, block, iteration, waypoint, q, norm, beta, corrected,
+                                      phi_planned, phi_corrected, weights_before, weights_after)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+            params![
+                session,
+                c.block,
+                c.iteration,
+                c.waypoint,
+                to_json(c.q),
+                c.norm.0,
+                c.norm.1,
+                to_json(c.corrected),
+                to_json(c.phi.0),
+                to_json(c.phi.1),
+                to_json(c.weights.0),
+                to_json(c.weights.1),
+            ],
+        )
+        .map_err(StudioError::db("record a correction"))?;
+        insert_plan(&tx, session, plan)?;
+        Self::commit(tx, "a correction")
+    }
+
+    /// Records the two ratings of an iteration and, if `stop` says so, the end of the block's
+    /// corrections, together.
+    pub fn insert_ratings(
+        &mut self,
+        session: i64,
+        block: usize,
+        iteration: usize,
+        ratings: (u8, u8),
+        stop: Option<&str>,
+    ) -> Result<()> {
+        let tx = self.transaction()?;
+        tx.execute(
+            "INSERT INTO ratings (session_id, block, iteration, corrected, planned) VALUES (?1, ?2, ?3, ?4, ?5)",
+            params![session, block, iteration, ratings.0, ratings.1],
+        )
+        .map_err(StudioError::db("record ratings"))?;
+        if let Some(reason) = stop {
+            Self::stop_in(&tx, session, block, reason)?;
+        }
+        Self::commit(tx, "ratings")
+    }
+
+    fn stop_in(tx: &Transaction<'_>, session: i64, block: usize, reason: &str) -> Result<()> {
+        tx.execute(
+            "UPDATE blocks SET stopped_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), stop_reason = ?3
+             WHERE session_id = ?1 AND position = ?2",
+            params![session, block, reason],
+        )
+        .map_err(StudioError::db("record the end of corrections"))?;
+        Ok(())
+    }
+
+    /// Records the end of a block's corrections.
+    pub fn stop_block(&mut self, session: i64, block: usize, reason: &str) -> Result<()> {
+        let tx = self.transaction()?;
+        Self::stop_in(&tx, session, block, reason)?;
+        Self::commit(tx, "the end of corrections")
+    }
+
+    /// Records a block's statements, closes it, and either records the next block's first
+    /// plan or closes the session, together.
+    pub fn finish_block(
+        &mut self,
+        session: i64,
+        block: usize,
+        statements: &[(&str, u8)],
+        next: Option<&PlanRow<'_>>,
+    ) -> Result<()> {
+        let tx = self.transaction()?;
+        for (item, (text, rating)) in statements.iter().enumerate() {
+            tx.execute(
+                "INSERT INTO statements (session_id, block, item, statement, rating) VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![session, block, item + 1, text, rating],
+            )
+            .map_err(StudioError::db("record statements"))?;
+        }
+        tx.execute(
+            "UPDATE blocks SET finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+             WHERE session_id = ?1 AND position = ?2",
+            params![session, block],
+        )
+        .map_err(StudioError::db("close a block"))?;
+        match next {
+            Some(plan) => insert_plan(&tx, session, plan)?,
+            None => {
+                tx.execute(
+                    "UPDATE sessions SET finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?1",
+                    [session],
+                )
+                .map_err(StudioError::db("close a session"))?;
+            }
+        }
+        Self::commit(tx, "statements")
+    }
+
+    /// Records a latency the page measured.
+    pub fn insert_timing(&mut self, session: i64, kind: &str, ms: f64) -> Result<()> {
+        self.conn
+            .execute(
+                "INSERT INTO timings (session_id, kind, ms) VALUES (?1, ?2, ?3)",
+                params![session, kind, ms],
+            )
+            .map_err(StudioError::db("record a timing"))?;
+        Ok(())
+    }
+
+    /// Every session, newest first.
+    pub fn sessions(&self) -> Result<Vec<SessionSummary>> {
+        let mut stmt = self
+            .conn
+            .prepare(
+                "SELECT token, mode, participant, created_at, finished_at IS NOT NULL
+                 FROM sessions ORDER BY id DESC",
+            )
+            .map_err(StudioError::db("list sessions"))?;
+        let rows = stmt
+            .query_map([], |r| {
+                Ok(SessionSummary {
+                    token: r.get(0)?,
+                    mode: r.get(1)?,
+                    participant: r.get(2)?,
+                    created_at: r.get(3)?,
+                    finished: r.get(4)?,
+                })
+            })
+            .map_err(StudioError::db("list sessions"))?;
+        rows.collect::<rusqlite::Result<Vec<_>>>()
+            .map_err(StudioError::db("list sessions"))
+    }
+
+    /// The session with `token`, if any.
+    pub fn load_session(&self, token: &str) -> Result<Option<StoredSession>> {
+        let row = self
+            .conn
+            .query_row(
+                "SELECT id, token, mode, participant, protocol_toml, scene, scene_toml, instruction, waypoints
+                 FROM sessions WHERE token = ?1",
+                [token],
+                |r| {
+                    Ok(StoredSession {
+                        id: r.get(0)?,
+                        token: r.get(1)?,
+                        mode: r.get(2)?,
+                        participant: r.get(3)?,
+                        protocol_toml: r.get(4)?,
+                        scene: (r.get(5)?, r.get(6)?),
+                        instruction: r.get(7)?,
+                        waypoints: r.get::<_, i64>(8)? as usize,
+                        blocks: Vec::new(),
+                    })
+                },
+            )
+            .optional()
+            .map_err(StudioError::db("load a session"))?;
+        let Some(mut session) = row else {
+            return Ok(None);
+        };
+        let mut stmt = self
+            .conn
+            .prepare(
+                "SELECT norm, label, beta, started_at IS NOT NULL, stopped_at IS NOT NULL,
+                        finished_at IS NOT NULL
+                 FROM blocks WHERE session_id = ?1 ORDER BY position",
+            )
+            .map_err(StudioError::db("load blocks"))?;
+        session.blocks = stmt
+            .query_map([session.id], |r| {
+                Ok(StoredBlock {
+                    norm: r.get(0)?,
+                    label: r.get(1)?,
+                    beta: r.get(2)?,
+                    started: r.get(3)?,
+                    stopped: r.get(4)?,
+                    finished: r.get(5)?,
+                })
+            })
+            .map_err(StudioError::db("load blocks"))?
+            .collect::<rusqlite::Result<Vec<_>>>()
+            .map_err(StudioError::db("load blocks"))?;
+        Ok(Some(session))
+    }
+
+    /// The latest plan of a block.
+    pub fn latest_plan(&self, session: i64, block: usize) -> Result<Option<StoredPlan>> {
+        let row: Option<(i64, String, String)> = self
+            .conn
+            .query_row(
+                "SELECT iteration, weights, trajectory FROM plans
+                 WHERE session_id = ?1 AND block = ?2 ORDER BY iteration DESC LIMIT 1",
+                params![session, block],
+                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+            )
+            .optional()
+            .map_err(StudioError::db("load the latest plan"))?;
+        row.map(|(iteration, weights, trajectory)| {
+            Ok(StoredPlan {
+                iteration: iteration as usize,
+                weights: from_json(&weights, "plans.weights")?,
+                trajectory: from_json(&trajectory, "plans.trajectory")?,
+            })
+        })
+        .transpose()
+    }
+
+    /// The extrapolated trajectory of the correction of `iteration`, if it was committed.
+    pub fn correction(
+        &self,
+        session: i64,
+        block: usize,
+        iteration: usize,
+    ) -> Result<Option<Trajectory>> {
+        let text: Option<String> = self
+            .conn
+            .query_row(
+                "SELECT corrected FROM corrections WHERE session_id = ?1 AND block = ?2 AND iteration = ?3",
+                params![session, block, iteration],
+                |r| r.get(0),
+            )
+            .optional()
+            .map_err(StudioError::db("load a correction"))?;
+        text.map(|t| from_json(&t, "corrections.corrected"))
+            .transpose()
+    }
+
+    /// Whether the ratings of `iteration` are in.
+    pub fn has_ratings(&self, session: i64, block: usize, iteration: usize) -> Result<bool> {
+        self.conn
+            .query_row(
+                "SELECT count(*) FROM ratings WHERE session_id = ?1 AND block = ?2 AND iteration = ?3",
+                params![session, block, iteration],
+                |r| r.get::<_, i64>(0),
+            )
+            .map(|n| n > 0)
+            .map_err(StudioError::db("look up ratings"))
+    }
+}

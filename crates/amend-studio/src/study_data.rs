@@ -1,0 +1,229 @@
+//! The study's results as read back from the database: per participant and norm, the plans'
+//! costs, the ratings and the statements. Export and analysis both start here.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rusqlite::{Connection, params};
+
+use crate::error::{Result, StudioError};
+use crate::protocol::Protocol;
+use crate::store::open_connection;
+
+/// One norm's part of one participant's session.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockData {
+    /// Presentation position, 0-based.
+    pub position: usize,
+    /// The norm's name.
+    pub norm: String,
+    /// What the participant saw ("A", "B").
+    pub label: String,
+    /// Normalised cost of plan 0, 1, ... (None when the scene has no true weights).
+    pub costs: Vec<Option<f64>>,
+    /// True cost of plan 0, 1, ...
+    pub true_costs: Vec<Option<f64>>,
+    /// Cosine distance of the weights of plan 0, 1, ... to the truth.
+    pub weight_errors: Vec<Option<f64>>,
+    /// The waypoint of correction 1, 2, ...
+    pub waypoints: Vec<usize>,
+    /// (corrected, planned) ratings after correction 1, 2, ...
+    pub ratings: Vec<(u8, u8)>,
+    /// The statements' ratings, in order.
+    pub statements: Vec<u8>,
+    /// Whether the participant said "It's right now" before the last allowed correction.
+    pub stopped_early: bool,
+    /// Whether the statements are in.
+    pub finished: bool,
+}
+
+/// One participant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParticipantData {
+    /// The label.
+    pub participant: String,
+    /// The session token.
+    pub session: String,
+    /// The protocol's name.
+    pub protocol: String,
+    /// The scene.
+    pub scene: String,
+    /// The location instruction.
+    pub instruction: String,
+    /// The assignment cell.
+    pub cell: Option<i64>,
+    /// Corrections allowed per norm.
+    pub max_corrections: usize,
+    /// Points of the scales.
+    pub scale: u8,
+    /// The blocks in presentation order.
+    pub blocks: Vec<BlockData>,
+}
+
+impl ParticipantData {
+    /// Whether every block's statements are in.
+    pub fn finished(&self) -> bool {
+        !self.blocks.is_empty() && self.blocks.iter().all(|b| b.finished)
+    }
+}
+
+/// Opens an existing database (refusing to create one).
+pub fn open_existing(path: &Path) -> Result<Connection> {
+    if !path.is_file() {
+        return Err(StudioError::Io {
+            context: format!("no study database at {}", path.display()),
+            source: std::io::Error::from(std::io::ErrorKind::NotFound),
+        });
+    }
+    open_connection(path)
+}
+
+fn query<T>(
+    conn: &Connection,
+    sql: &str,
+    id: i64,
+    row: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>,
+) -> Result<Vec<T>> {
+    let mut stmt = conn.prepare(sql).map_err(StudioError::db("read results"))?;
+    let rows = stmt
+        .query_map(params![id], row)
+        .map_err(StudioError::db("read results"))?;
+    rows.collect::<rusqlite::Result<Vec<_>>>()
+        .map_err(StudioError::db("read results"))
+}
+
+/// Every study session in the database, oldest first.
+pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
+    type SessionRow = (
+        i64,
+        String,
+        String,
+        String,
+        String,
+        String,
+        Option<i64>,
+        String,
+    );
+    let mut stmt = conn
+        .prepare(
+            "SELECT id, COALESCE(participant, ''), token, protocol, scene, COALESCE(instruction, ''),
+                    cell, protocol_toml
+             FROM sessions WHERE mode = 'study' ORDER BY id",
+        )
+        .map_err(StudioError::db("read sessions"))?;
+    let sessions: Vec<SessionRow> = stmt
+        .query_map([], |r| {
+            Ok((
+                r.get(0)?,
+                r.get(1)?,
+                r.get(2)?,
+                r.get(3)?,
+                r.get(4)?,
+                r.get(5)?,
+                r.get(6)?,
+                r.get(7)?,
+            ))
+        })
+        .map_err(StudioError::db("read sessions"))?
+        .collect::<rusqlite::Result<Vec<_>>>()
+        .map_err(StudioError::db("read sessions"))?;
+    let mut protocols: BTreeMap<String, (usize, u8)> = BTreeMap::new();
+    let mut out = Vec::new();
+    for (id, participant, token, protocol, scene, instruction, cell, toml) in sessions {
+        let (max_corrections, scale) = match protocols.get(&toml) {
+            Some(v) => *v,
+            None => {
+                let p = Protocol::from_toml_str(&toml, &format!("stored with session {token}"))?;
+                protocols.insert(toml.clone(), (p.max_corrections, p.scale));
+                (p.max_corrections, p.scale)
+            }
+        };
+        let mut blocks: Vec<BlockData> = query(
+            conn,
+            "SELECT position, norm, label, COALESCE(stop_reason, ''), finished_at IS NOT NULL
+             FROM blocks WHERE session_id = ?1 ORDER BY position",
+            id,
+            |r| {
+                Ok(BlockData {
+                    position: r.get::<_, i64>(0)? as usize,
+                    norm: r.get(1)?,
+                    label: r.get(2)?,
+                    stopped_early: r.get::<_, String>(3)? == "right-now",
+                    finished: r.get(4)?,
+                    costs: Vec::new(),
+                    true_costs: Vec::new(),
+                    weight_errors: Vec::new(),
+                    waypoints: Vec::new(),
+                    ratings: Vec::new(),
+                    statements: Vec::new(),
+                })
+            },
+        )?;
+        type PlanRow = (i64, Option<f64>, Option<f64>, Option<f64>);
+        let plans: Vec<PlanRow> = query(
+            conn,
+            "SELECT block, normalized_cost, true_cost, weight_error FROM plans
+             WHERE session_id = ?1 ORDER BY block, iteration",
+            id,
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
+        )?;
+        let corrections: Vec<(i64, i64)> = query(
+            conn,
+            "SELECT block, waypoint FROM corrections WHERE session_id = ?1 ORDER BY block, iteration",
+            id,
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )?;
+        let ratings: Vec<(i64, u8, u8)> = query(
+            conn,
+            "SELECT block, corrected, planned FROM ratings WHERE session_id = ?1 ORDER BY block, iteration",
+            id,
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+        )?;
+        let statements: Vec<(i64, u8)> = query(
+            conn,
+            "SELECT block, rating FROM statements WHERE session_id = ?1 ORDER BY block, item",
+            id,
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )?;
+        let block_at = |blocks: &mut Vec<BlockData>, k: i64| -> Result<usize> {
+            blocks
+                .iter()
+                .position(|b| b.position as i64 == k)
+                .ok_or_else(|| {
+                    StudioError::Corrupt(format!(
+                        "session {token}: rows of block {k}, which does not exist"
+                    ))
+                })
+        };
+        for (k, cost, true_cost, error) in plans {
+            let b = block_at(&mut blocks, k)?;
+            blocks[b].costs.push(cost);
+            blocks[b].true_costs.push(true_cost);
+            blocks[b].weight_errors.push(error);
+        }
+        for (k, waypoint) in corrections {
+            let b = block_at(&mut blocks, k)?;
+            blocks[b].waypoints.push(waypoint as usize);
+        }
+        for (k, corrected, planned) in ratings {
+            let b = block_at(&mut blocks, k)?;
+            blocks[b].ratings.push((corrected, planned));
+        }
+        for (k, rating) in statements {
+            let b = block_at(&mut blocks, k)?;
+            blocks[b].statements.push(rating);
+        }
+        out.push(ParticipantData {
+            participant,
+            session: token,
+            protocol,
+            scene,
+            instruction,
+            cell,
+            max_corrections,
+            scale,
+            blocks,
+        });
+    }
+    Ok(out)
+}
