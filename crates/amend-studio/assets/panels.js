@@ -1,0 +1,90 @@
+// The side panel and the start screen, built with DOM calls (text always via textContent).
+
+export function el(tag, attributes = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attributes)) {
+    if (v === undefined || v === null || v === false) continue;
+    if (k === "class") node.className = v;
+    else if (k === "text") node.textContent = v;
+    else if (k.startsWith("on")) node.addEventListener(k.slice(2), v);
+    else node.setAttribute(k, v === true ? "" : v);
+  }
+  for (const child of children) if (child) node.append(child);
+  return node;
+}
+
+// A rating scale 1..points for `statement`; ids `${key}-${value}`.
+export function likert(key, statement, points, anchors, onChange) {
+  const options = el("div", { class: "likert-options", role: "radiogroup", "aria-label": statement });
+  for (let v = 1; v <= points; v++) {
+    const id = `${key}-${v}`;
+    options.append(
+      el("label", { class: "likert-option", for: id },
+        el("input", { type: "radio", name: key, id, value: String(v), onchange: () => onChange(v) }),
+        el("span", { text: String(v) })),
+    );
+  }
+  return el("fieldset", { class: "likert" },
+    el("legend", { text: statement }),
+    options,
+    el("div", { class: "likert-anchors" }, el("span", { text: anchors[0] }), el("span", { text: anchors[1] })));
+}
+
+// Weights as horizontal bars around zero, with the taught weight as a tick.
+export function weightBars(weights) {
+  const all = weights.values.concat(weights.truth || []).map(Math.abs);
+  const range = Math.max(1e-9, ...all) * 1.1;
+  const rows = weights.names.map((name, k) => {
+    const value = weights.values[k];
+    const bar = el("div", { class: "bar " + (value < 0 ? "negative" : "positive") });
+    const share = (Math.abs(value) / range) * 50;
+    bar.style.width = `${share}%`;
+    bar.style.left = value < 0 ? `${50 - share}%` : "50%";
+    const track = el("div", { class: "track" }, el("div", { class: "axis" }), bar);
+    if (weights.truth) {
+      const tick = el("div", { class: "truth", title: `taught: ${weights.truth[k]}` });
+      tick.style.left = `${50 + (weights.truth[k] / range) * 50}%`;
+      track.append(tick);
+    }
+    return el("div", { class: "weight" },
+      el("span", { class: "weight-name", text: name.replace("_", " ") }),
+      track,
+      el("span", { class: "weight-value", text: value.toFixed(2) }));
+  });
+  return el("section", { class: "card", id: "weights" },
+    el("h3", { text: "Learned weights" }),
+    ...rows,
+    weights.truth ? el("p", { class: "note", text: "Ticks: the weights being taught." }) : null);
+}
+
+export function card(title, ...children) {
+  return el("section", { class: "card" }, title ? el("h2", { text: title }) : null, ...children);
+}
+
+export function button(id, text, onclick, primary = false, disabled = false) {
+  return el("button", { id, class: primary ? "primary" : "", onclick, disabled }, text);
+}
+
+// The first screen: explore, enrol a participant, or resume a session.
+export function startScreen(sessions, actions) {
+  const participant = el("input", { id: "participant", type: "text", placeholder: "e.g. P07", maxlength: "40", autocomplete: "off" });
+  const unfinished = sessions.filter((s) => s.mode === "study" && !s.finished);
+  const list = el("ul", { id: "resume-list" },
+    ...unfinished.map((s) =>
+      el("li", {},
+        el("span", { text: `${s.participant} · started ${s.created_at.replace("T", " ").slice(0, 16)} UTC` }),
+        button(`resume-${s.token}`, "Resume", () => actions.resume(s.token)))));
+  return el("div", { class: "start-card" },
+    el("h1", {}, "amend ", el("span", { text: "studio" })),
+    el("p", { class: "lead", text: "Correct a robot arm's motion and watch it learn what you want." }),
+    el("section", {},
+      el("h2", { text: "Explore" }),
+      el("p", { text: "Drag the cup at any waypoint, compare how each norm spreads your correction, and teach the robot." }),
+      button("explore", "Explore", actions.explore, true)),
+    el("section", {},
+      el("h2", { text: "User study" }),
+      el("p", { text: "Enter the participant's label to start a new study session." }),
+      el("form", { class: "inline", onsubmit: (e) => { e.preventDefault(); actions.study(participant.value); } },
+        participant, button("start-study", "Start", null, true))),
+    unfinished.length ? el("section", {}, el("h2", { text: "Resume a study session" }), list) : null);
+}
