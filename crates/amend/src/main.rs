@@ -31,6 +31,9 @@ enum Command {
     Plan(commands::plan::Args),
     Sim(commands::sim::Args),
     Figures(commands::figures::Args),
+    Studio(commands::studio::Args),
+    #[command(subcommand)]
+    Study(commands::study::Study),
     #[command(subcommand)]
     Bench(commands::bench::Bench),
 }
@@ -45,6 +48,8 @@ fn main() -> ExitCode {
         Command::Plan(args) => commands::plan::run(args),
         Command::Sim(args) => commands::sim::run(args),
         Command::Figures(args) => commands::figures::run(args),
+        Command::Studio(args) => commands::studio::run(args),
+        Command::Study(study) => commands::study::run(study),
         Command::Bench(bench) => commands::bench::run(bench),
     };
     match result {

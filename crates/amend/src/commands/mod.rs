@@ -10,6 +10,8 @@ pub mod plan;
 pub mod propagation;
 pub mod robot_arg;
 pub mod sim;
+pub mod studio;
+pub mod study;
 
 use std::io::Write;
 

@@ -1,0 +1,72 @@
+//! `amend study export` and `amend study analyze`: the results of a studio study database.
+
+use std::path::PathBuf;
+
+use amend_studio::study_data::{load, open_existing};
+use amend_studio::{analysis, export};
+use anyhow::{Context, Result};
+
+/// Export or analyse the results of a user study run with `amend studio`.
+#[derive(Debug, clap::Subcommand)]
+pub enum Study {
+    /// Write the study's results as tidy CSV: one row per participant, norm, iteration and
+    /// measure (docs/STUDIO.md lists the columns and measures).
+    ///
+    /// Example: amend study export --db amend-studio.sqlite --out study.csv
+    #[command(verbatim_doc_comment)]
+    Export(ExportArgs),
+    /// Print per-condition means and a repeated-measures ANOVA on the norm (F, p) for the cost,
+    /// the two ratings and the six statements.
+    ///
+    /// Example: amend study analyze --db amend-studio.sqlite
+    #[command(verbatim_doc_comment)]
+    Analyze(AnalyzeArgs),
+}
+
+/// Arguments of `amend study export`.
+#[derive(Debug, clap::Args)]
+pub struct ExportArgs {
+    /// The study database.
+    #[arg(long, value_name = "FILE")]
+    db: PathBuf,
+
+    /// Write the CSV here instead of to standard output.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
+/// Arguments of `amend study analyze`.
+#[derive(Debug, clap::Args)]
+pub struct AnalyzeArgs {
+    /// The study database.
+    #[arg(long, value_name = "FILE")]
+    db: PathBuf,
+}
+
+/// Runs the command.
+pub fn run(study: Study) -> Result<()> {
+    match study {
+        Study::Export(args) => {
+            let participants = load(&open_existing(&args.db)?)?;
+            let mut csv = Vec::new();
+            let rows = export::write_csv(&participants, &mut csv)?;
+            match &args.out {
+                Some(path) => {
+                    std::fs::write(path, &csv)
+                        .with_context(|| format!("cannot write {}", path.display()))?;
+                    eprintln!(
+                        "{rows} rows from {} participants written to {}",
+                        participants.len(),
+                        path.display()
+                    );
+                    Ok(())
+                }
+                None => super::print_all(&String::from_utf8(csv)?),
+            }
+        }
+        Study::Analyze(args) => {
+            let participants = load(&open_existing(&args.db)?)?;
+            super::print_all(&analysis::analyze(&participants).to_string())
+        }
+    }
+}
