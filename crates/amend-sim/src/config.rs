@@ -44,13 +44,14 @@ pub struct ExperimentConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TuningConfig {
-    /// Tuning environments per cell (seeds disjoint from the evaluation). Default 2.
+    /// Tuning environments per cell (seeds disjoint from the evaluation). Default 1.
     pub environments: usize,
-    /// Smallest beta of the log-spaced grid. Default 0.01.
+    /// Smallest beta of the log-spaced grid. Default 0.1.
     pub beta_min: f64,
-    /// Largest beta of the grid. Default 10.
+    /// Largest beta of the grid. Default 10000 (a single corrected waypoint changes integrated
+    /// features by a few hundredths, so the Euclidean norm needs large rates).
     pub beta_max: f64,
-    /// Grid points. Default 7 (half a decade apart).
+    /// Grid points. Default 11 (half a decade apart).
     pub beta_count: usize,
 }
 
@@ -116,10 +117,10 @@ impl Default for ExperimentConfig {
 impl Default for TuningConfig {
     fn default() -> Self {
         Self {
-            environments: 2,
-            beta_min: 0.01,
-            beta_max: 10.0,
-            beta_count: 7,
+            environments: 1,
+            beta_min: 0.1,
+            beta_max: 10000.0,
+            beta_count: 11,
         }
     }
 }
@@ -276,8 +277,8 @@ mod tests {
         let text = toml::to_string(&config).unwrap();
         assert_eq!(ExperimentConfig::from_toml_str(&text, "x").unwrap(), config);
         let betas = config.tuning.betas();
-        assert_eq!(betas.len(), 7);
-        assert!((betas[0] - 0.01).abs() < 1e-15 && (betas[6] - 10.0).abs() < 1e-12);
+        assert_eq!(betas.len(), 11);
+        assert!((betas[0] - 0.1).abs() < 1e-15 && (betas[10] - 10000.0).abs() < 1e-8);
     }
 
     #[test]
@@ -296,7 +297,7 @@ mod tests {
             ("waypoints = \"many\"", "invalid type"),
             (
                 "[tuning]\nbeta_min = -1.0",
-                "tuning.beta_min / beta_max is -1 / 10",
+                "tuning.beta_min / beta_max is -1 / 10000",
             ),
         ];
         for (text, needle) in cases {

@@ -127,6 +127,7 @@ fn panel<DB: DrawingBackend>(
     colours: &BTreeMap<String, RGBColor>,
     y_range: (f64, f64),
     y_label: &str,
+    legend: bool,
 ) -> Drawn<DB> {
     let x_max = lines
         .iter()
@@ -161,12 +162,15 @@ fn panel<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2))
             });
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK.mix(0.3))
-        .label_font(("sans-serif", 11))
-        .draw()?;
+    if legend {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .label_font(("sans-serif", 11))
+            .draw()?;
+    }
     Ok(())
 }
 
@@ -188,12 +192,41 @@ fn norms_in(rows: &[&ResultRow]) -> Vec<String> {
     norms
 }
 
+/// The y range: all of every middle line, and the bands up to 1.25 (a band above that says
+/// only "some runs got worse", and would squash the lines).
 fn y_range(lines: &[(String, Line)]) -> (f64, f64) {
-    let (lo, hi) = lines
-        .iter()
-        .flat_map(|(_, l)| l.iter())
-        .fold((0.0f64, 1.0f64), |(lo, hi), p| (lo.min(p.1), hi.max(p.3)));
+    let (lo, hi) =
+        lines
+            .iter()
+            .flat_map(|(_, l)| l.iter())
+            .fold((0.0f64, 1.0f64), |(lo, hi), p| {
+                (
+                    lo.min(p.1.max(-0.25)).min(p.2),
+                    hi.max(p.3.min(1.25)).max(p.2),
+                )
+            });
     (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
+}
+
+/// A row of line samples and names: one legend for a figure of many panels.
+fn legend_strip<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    colours: &BTreeMap<String, RGBColor>,
+    order: &[String],
+) -> Drawn<DB> {
+    let (width, _) = area.dim_in_pixel();
+    let step = (width as i32 / order.len().max(1) as i32).min(150);
+    let left = (width as i32 - step * order.len() as i32) / 2;
+    for (k, name) in order.iter().enumerate() {
+        let x = left + k as i32 * step;
+        let colour = colours.get(name).copied().unwrap_or(BLACK);
+        area.draw(&PathElement::new(
+            vec![(x, 10), (x + 24, 10)],
+            colour.stroke_width(3),
+        ))?;
+        area.draw(&Text::new(name.clone(), (x + 30, 3), ("sans-serif", 13)))?;
+    }
+    Ok(())
 }
 
 /// The paper's main figure: median normalised cost per iteration, one line per norm with its
@@ -226,23 +259,33 @@ pub fn main_figure(rows: &[ResultRow], dir: &Path) -> Result<Vec<PathBuf>, SimEr
     let all: Vec<(String, Line)> = cells.iter().flat_map(|c| c.2.clone()).collect();
     let range = y_range(&all);
     let (nr, nc) = (types.len(), instances.len());
-    let size = ((360 * nc as u32).max(720), 280 * nr as u32 + 30);
+    let size = ((360 * nc as u32).max(720), 280 * nr as u32 + 56);
     macro_rules! draw {
         () => {
             |root| {
                 root.fill(&WHITE)?;
-                let (top, body) = root.split_vertically(30);
-                top.titled(
+                let (top, body) = root.split_vertically(56);
+                let (title, strip) = top.split_vertically(32);
+                title.titled(
                     "median normalised cost per iteration (band: interquartile range)",
                     ("sans-serif", 17),
                 )?;
+                legend_strip(&strip, &colours, &norms)?;
                 for (area, (k, m, lines)) in body.split_evenly((nr, nc)).iter().zip(&cells) {
                     let title = format!(
                         "{k} type{}, {m} instance{} each",
                         if *k == 1 { "" } else { "s" },
                         if *m == 1 { "" } else { "s" }
                     );
-                    panel(area, &title, lines, &colours, range, "normalised cost")?;
+                    panel(
+                        area,
+                        &title,
+                        lines,
+                        &colours,
+                        range,
+                        "normalised cost",
+                        false,
+                    )?;
                 }
                 root.present()
             }
@@ -292,7 +335,7 @@ pub fn study_figure(rows: &[ResultRow], dir: &Path) -> Result<Vec<PathBuf>, SimE
                     ("sans-serif", 17),
                 )?;
                 for (area, (title, lines)) in body.split_evenly((nr, nc)).iter().zip(&panels) {
-                    panel(area, title, lines, &colours, range, "normalised cost")?;
+                    panel(area, title, lines, &colours, range, "normalised cost", true)?;
                 }
                 root.present()
             }
@@ -419,7 +462,12 @@ pub fn example_figure(data: &TipPaths, dir: &Path) -> Result<Vec<PathBuf>, SimEr
                         .x_label_area_size(28)
                         .y_label_area_size(44)
                         .build_cartesian_2d(x0..x1, y0..y1)?;
-                    chart.configure_mesh().x_desc("m").y_desc("m").draw()?;
+                    chart
+                        .configure_mesh()
+                        .x_desc("m")
+                        .y_desc("m")
+                        .light_line_style(WHITE.mix(0.0))
+                        .draw()?;
                     for (label, c, h) in &data.boxes {
                         let shade = if label == "table" {
                             RGBColor(200, 180, 150)

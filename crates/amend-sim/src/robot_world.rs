@@ -12,7 +12,6 @@ use rand_chacha::ChaCha8Rng;
 use crate::config::ExperimentConfig;
 use crate::error::SimError;
 use crate::figures::TipPaths;
-use crate::runner::Reference;
 use crate::seeds::derive;
 use crate::sweep::{Propagation, StudyScene, World};
 use crate::task::{Planned, Task};
@@ -336,13 +335,29 @@ impl World for RobotWorld {
     }
 
     fn example_paths(&self, norms: &[String]) -> Result<Option<TipPaths>, SimError> {
-        // One random environment with three types, the straight line corrected at its middle
-        // towards the optimal trajectory.
-        let (task, truth) = self.random(3, 1, derive(self.seed, "example", &[]))?;
-        let reference = Reference::new(&task, &truth);
+        // One random environment with three types; its straight line is corrected at the middle
+        // waypoint by moving the cup 15 cm down and 10 cm out (solved by IK), a correction big
+        // enough for the norms' different spreads to show.
+        let (task, _) = self.random(3, 1, derive(self.seed, "example", &[]))?;
         let xi = task.initial();
         let at = self.waypoints / 2;
-        let correction = Correction::new(at, reference.optimal.waypoint(at).to_vec());
+        let here = self
+            .robot
+            .tip_pose(xi.waypoint(at))
+            .map_err(|e| SimError::Task(e.to_string()))?;
+        let target = amend_robot::IkTarget {
+            position: here.translation.vector + nalgebra::Vector3::new(-0.1, 0.0, -0.15),
+            rotation: Some(here.rotation),
+        };
+        let moved = self
+            .robot
+            .inverse_kinematics(
+                &target,
+                xi.waypoint(at),
+                &amend_robot::IkSettings::default(),
+            )
+            .map_err(|e| SimError::Task(format!("the example correction: {e}")))?;
+        let correction = Correction::new(at, moved.q);
         let tip = |q: &[f64]| -> Result<[f64; 3], SimError> {
             let p = self
                 .robot

@@ -72,6 +72,8 @@ pub struct Propagation {
 /// One tuning score: a norm and beta, and the mean normalised cost they reached.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Score {
+    /// "sim" (the random tuning environments) or "study" (the study scenes).
+    pub experiment: String,
     /// The norm.
     pub norm: String,
     /// The learning rate.
@@ -97,8 +99,10 @@ impl Progress for Quiet {}
 /// The outcome of tuning: the chosen beta per norm and every score behind it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Tuning {
-    /// Norm label -> chosen beta.
+    /// Norm label -> chosen beta, for the random environments.
     pub chosen: BTreeMap<String, f64>,
+    /// Norm label -> chosen beta, for the study scenes.
+    pub study: BTreeMap<String, f64>,
     /// Every (norm, beta) tried.
     pub scores: Vec<Score>,
 }
@@ -229,8 +233,85 @@ fn rows_of(key: &UnitKey, beta: f64, records: &[IterationRecord]) -> Vec<ResultR
         .collect()
 }
 
+/// Every (norm, beta) of the grid on one environment: the mean normalised cost over
+/// iterations 1..=N.
+#[allow(clippy::too_many_arguments)]
+fn grid_scores<T: Task + ?Sized>(
+    experiment: &str,
+    task: &T,
+    reference: &Reference,
+    norms: &[Norm],
+    betas: &[f64],
+    user: SimulatedUser,
+    iterations: usize,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Result<(Vec<Score>, usize), SimError> {
+    let mut plans = 0;
+    let mut scores = Vec::new();
+    for norm in norms {
+        for &beta in betas {
+            let learning = Learning {
+                norm: norm.clone(),
+                beta,
+                user,
+                iterations,
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, "noise", &[]));
+            let records = run(task, reference, &learning, &mut rng, &mut Silent)?;
+            plans += records.len();
+            let score =
+                records[1..].iter().map(|r| r.normalized_cost).sum::<f64>() / iterations as f64;
+            scores.push(Score {
+                experiment: experiment.into(),
+                norm: norm.label(),
+                beta,
+                score,
+            });
+            progress.advance();
+        }
+    }
+    Ok((scores, plans))
+}
+
+/// Averages scores over environments and picks, per norm, the beta with the lowest mean.
+fn choose(per_env: Vec<Vec<Score>>, norms: &[Norm]) -> (BTreeMap<String, f64>, Vec<Score>) {
+    let mut sums: BTreeMap<(String, String, u64), (f64, usize)> = BTreeMap::new();
+    for s in per_env.into_iter().flatten() {
+        let entry = sums
+            .entry((s.experiment, s.norm, s.beta.to_bits()))
+            .or_insert((0.0, 0));
+        entry.0 += s.score;
+        entry.1 += 1;
+    }
+    let scores: Vec<Score> = sums
+        .into_iter()
+        .map(|((experiment, norm, bits), (sum, count))| Score {
+            experiment,
+            norm,
+            beta: f64::from_bits(bits),
+            score: sum / count as f64,
+        })
+        .collect();
+    let mut chosen = BTreeMap::new();
+    for norm in norms {
+        let label = norm.label();
+        if let Some(best) = scores
+            .iter()
+            .filter(|s| s.norm == label)
+            .min_by(|a, b| a.score.total_cmp(&b.score).then(a.beta.total_cmp(&b.beta)))
+        {
+            chosen.insert(label, best.beta);
+        }
+    }
+    (chosen, scores)
+}
+
 /// Tunes beta per norm: every grid value on the tuning environments (seeds disjoint from the
 /// evaluation's), keeping the one with the lowest mean normalised cost over iterations 1..=N.
+/// The study scenes' features have other units than the proximity features, so the study's
+/// norms are tuned apart, on the study scenes themselves with a noise-free `largest`
+/// participant: a pilot, as a study's designers would run before inviting anyone.
 pub fn tune<W: World>(
     world: &W,
     config: &ExperimentConfig,
@@ -251,81 +332,82 @@ pub fn tune<W: World>(
             }
         }
     }
+    let study = if config.study.enabled {
+        world.study()?
+    } else {
+        Vec::new()
+    };
+    let study_norms: Vec<Norm> = config
+        .study
+        .norms
+        .iter()
+        .map(|s| Ok(s.parse()?))
+        .collect::<Result<_, SimError>>()?;
+    let total = (environments.len() * norms.len() + study.len() * study_norms.len()) * betas.len();
+    progress.begin("tuning beta", total);
     let user = SimulatedUser {
         model: config.users[0],
         noise: config.noise,
     };
-    let total = environments.len() * norms.len() * betas.len();
-    progress.begin("tuning beta", total);
-    let per_env: Vec<Result<(Vec<Score>, usize), SimError>> = environments
+    let sim: Vec<(Vec<Score>, usize)> = environments
         .par_iter()
         .map(|&(k, m, seed)| {
             let (task, truth) = world.random(k, m, seed)?;
             let reference = Reference::new(&task, &truth);
-            let mut plans = 1 + config.planner.restarts;
-            let mut scores = Vec::new();
-            for norm in &norms {
-                for &beta in &betas {
-                    let learning = Learning {
-                        norm: norm.clone(),
-                        beta,
-                        user,
-                        iterations: config.iterations,
-                    };
-                    let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, "noise", &[]));
-                    let records = run(&task, &reference, &learning, &mut rng, &mut Silent)?;
-                    plans += records.len();
-                    let score = records[1..].iter().map(|r| r.normalized_cost).sum::<f64>()
-                        / config.iterations as f64;
-                    scores.push(Score {
-                        norm: norm.label(),
-                        beta,
-                        score,
-                    });
-                    progress.advance();
-                }
-            }
-            Ok((scores, plans))
+            let (scores, plans) = grid_scores(
+                "sim",
+                &task,
+                &reference,
+                &norms,
+                &betas,
+                user,
+                config.iterations,
+                seed,
+                progress,
+            )?;
+            Ok((scores, plans + 1 + config.planner.restarts))
         })
-        .collect();
+        .collect::<Result<_, SimError>>()?;
+    let pilot = SimulatedUser {
+        model: UserModel::Largest,
+        noise: 0.0,
+    };
+    let studied: Vec<(Vec<Score>, usize)> = study
+        .par_iter()
+        .map(|scene| {
+            let reference = Reference::new(&scene.task, &scene.truth);
+            grid_scores(
+                "study",
+                &scene.task,
+                &reference,
+                &study_norms,
+                &betas,
+                pilot,
+                config.study.iterations,
+                config.seed,
+                progress,
+            )
+        })
+        .collect::<Result<_, SimError>>()?;
     progress.end();
-    let mut sums: BTreeMap<(String, u64), (f64, usize)> = BTreeMap::new();
-    let mut plans = 0;
-    for result in per_env {
-        let (scores, p) = result?;
-        plans += p;
-        for s in scores {
-            let entry = sums.entry((s.norm, s.beta.to_bits())).or_insert((0.0, 0));
-            entry.0 += s.score;
-            entry.1 += 1;
-        }
-    }
-    let mut scores: Vec<Score> = sums
-        .into_iter()
-        .map(|((norm, bits), (sum, count))| Score {
-            norm,
-            beta: f64::from_bits(bits),
-            score: sum / count as f64,
-        })
-        .collect();
-    scores.sort_by(|a, b| a.norm.cmp(&b.norm).then(a.beta.total_cmp(&b.beta)));
-    let mut chosen: BTreeMap<String, f64> = BTreeMap::new();
-    for norm in &norms {
-        let label = norm.label();
-        let best = scores
-            .iter()
-            .filter(|s| s.norm == label)
-            .min_by(|a, b| a.score.total_cmp(&b.score).then(a.beta.total_cmp(&b.beta)))
-            .map(|s| s.beta)
-            .expect("every norm was scored");
-        chosen.insert(label, best);
-    }
+    let plans = sim.iter().chain(&studied).map(|(_, p)| p).sum();
+    let (chosen, mut scores) = choose(sim.into_iter().map(|(s, _)| s).collect(), &norms);
+    let (study_chosen, study_scores) =
+        choose(studied.into_iter().map(|(s, _)| s).collect(), &study_norms);
+    scores.extend(study_scores);
     let stats = Stats {
         runs: total,
         plans,
         seconds: clock.elapsed().as_secs_f64(),
     };
-    Ok((Tuning { chosen, scores }, stats))
+    Ok((
+        Tuning {
+            chosen,
+            study: study_chosen,
+            scores,
+        },
+        stats,
+    ))
 }
 
 /// Runs `jobs` (skipping runs in `done`), handing each finished run's rows to `sink`.
@@ -369,7 +451,12 @@ pub fn evaluate<W: World>(
             for &r in pending {
                 let (norm_label, model) = &job.runs[r];
                 let norm: Norm = norm_label.parse()?;
-                let beta = *tuning.chosen.get(&norm.label()).ok_or_else(|| {
+                let betas = if job.scene.is_some() {
+                    &tuning.study
+                } else {
+                    &tuning.chosen
+                };
+                let beta = *betas.get(&norm.label()).ok_or_else(|| {
                     SimError::Task(format!(
                         "no tuned beta for norm {norm_label}: add it to `norms` so that it is tuned"
                     ))
