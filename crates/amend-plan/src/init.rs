@@ -13,6 +13,30 @@ pub fn straight_line<P: Problem + ?Sized>(
     Trajectory::straight_line(problem.start(), problem.goal(), n)
 }
 
+/// Via-point seeds the default planner adds to the straight line (TrajOpt's multi-init). With
+/// two, the default planner ends within 1% of the best plan long multi-start runs find on
+/// every problem of the benchmark set; with none, on 34 of its 36 (measured; see
+/// docs/PLANNER.md).
+pub const DEFAULT_RESTARTS: usize = 2;
+
+/// How far, in radians, the default via-point seeds move the midpoint.
+pub const DEFAULT_AMPLITUDE: f64 = 0.6;
+
+/// The default planner's seeds: the straight line and [`DEFAULT_RESTARTS`] via-point seeds.
+pub fn default_seeds<P: Problem + ?Sized>(
+    problem: &P,
+    n: usize,
+) -> Result<Vec<Trajectory>, amend_core::Error> {
+    let mut seeds = vec![straight_line(problem, n)?];
+    seeds.extend(via_point_seeds(
+        problem,
+        n,
+        DEFAULT_RESTARTS,
+        DEFAULT_AMPLITUDE,
+    )?);
+    Ok(seeds)
+}
+
 /// `count` seeds through via-points: the midpoint of the straight line moved by +-`amplitude`
 /// radians along one joint at a time (joints in order, + then -), clipped to the limits, joined
 /// to start and goal by straight segments. Deterministic.

@@ -28,7 +28,9 @@ use std::time::Instant;
 
 use amend_core::Trajectory;
 
-pub use init::{straight_line, via_point_seeds};
+pub use init::{
+    DEFAULT_AMPLITUDE, DEFAULT_RESTARTS, default_seeds, straight_line, via_point_seeds,
+};
 pub use problem::{ConstraintRows, Problem};
 pub use robot_task::{RobotProblem, RobotTask, TaskError, TaskSettings};
 pub use settings::{Method, Settings};

@@ -7,6 +7,7 @@ mod error;
 pub mod experiment;
 pub mod figures;
 pub mod metrics;
+pub mod planning_set;
 pub mod results;
 pub mod robot_world;
 pub mod runner;

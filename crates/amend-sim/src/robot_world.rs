@@ -272,6 +272,16 @@ impl RobotWorld {
         Ok((scene, truth))
     }
 
+    /// The robot.
+    pub fn robot(&self) -> &Arc<Robot> {
+        &self.robot
+    }
+
+    /// How tasks are posed (lambda, margin, planner).
+    pub fn task_settings(&self) -> &TaskSettings {
+        &self.settings
+    }
+
     fn task(&self, scene: Scene, learned: &[&str]) -> Result<RobotSimTask, SimError> {
         RobotSimTask::new(
             Arc::clone(&self.robot),

@@ -45,7 +45,7 @@ pub struct Args {
     init: Option<PathBuf>,
 
     /// Also try this many via-point seeds and keep the cheapest plan (TrajOpt's multi-init).
-    #[arg(long, value_name = "K", default_value_t = 0)]
+    #[arg(long, value_name = "K", default_value_t = amend_plan::DEFAULT_RESTARTS)]
     restarts: usize,
 
     /// The solver.
