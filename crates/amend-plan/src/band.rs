@@ -2,13 +2,34 @@
 //! Gauss-Newton steps (waypoint-major variables make the Hessian block tridiagonal: bandwidth
 //! 2 * dof - 1). A dense solve would cost (n dof)^3; this costs n dof (2 dof)^2.
 
-/// A symmetric band matrix (lower half stored by rows: entry (i, i - d) at `i * (b + 1) + d`),
-/// factored in place by Cholesky.
+/// A symmetric band matrix of half-bandwidth b, its lower half stored by rows in column order:
+/// row i holds entries (i, i - b) ..= (i, i) at `i * (b + 1)` onwards (the first b - i slots of
+/// the first rows unused). Cholesky overwrites it with L, A = L L^T; the inner products of the
+/// factorisation are then dot products of contiguous slices of two rows.
 #[derive(Debug, Clone)]
 pub(crate) struct BandMatrix {
     m: usize,
     b: usize,
     data: Vec<f64>,
+}
+
+/// a . b with four partial sums, so that the loop vectorises (a strict left-to-right sum
+/// would not).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 impl BandMatrix {
@@ -19,6 +40,11 @@ impl BandMatrix {
             b,
             data: vec![0.0; m * (b + 1)],
         }
+    }
+
+    /// Where entry (i, k), k <= i <= k + b, lives.
+    fn at(&self, i: usize, k: usize) -> usize {
+        i * (self.b + 1) + k + self.b - i
     }
 
     /// Sets every entry to 0.
@@ -34,7 +60,8 @@ impl BandMatrix {
             "({i}, {j}) is outside the band {}",
             self.b
         );
-        self.data[hi * (self.b + 1) + (hi - lo)] += v;
+        let k = self.at(hi, lo);
+        self.data[k] += v;
     }
 
     /// Entry (i, j), zero outside the band.
@@ -43,41 +70,45 @@ impl BandMatrix {
         if hi - lo > self.b {
             0.0
         } else {
-            self.data[hi * (self.b + 1) + (hi - lo)]
+            self.data[self.at(hi, lo)]
         }
     }
 
     /// Replaces row and column `i` by those of the identity (pins variable i).
     pub fn pin(&mut self, i: usize) {
-        let w = self.b + 1;
-        for d in 0..=self.b.min(i) {
-            self.data[i * w + d] = 0.0;
+        for k in i.saturating_sub(self.b)..i {
+            let at = self.at(i, k);
+            self.data[at] = 0.0;
         }
-        for k in i + 1..self.m.min(i + w) {
-            self.data[k * w + (k - i)] = 0.0;
+        for r in i + 1..self.m.min(i + self.b + 1) {
+            let at = self.at(r, i);
+            self.data[at] = 0.0;
         }
-        self.data[i * w] = 1.0;
+        let at = self.at(i, i);
+        self.data[at] = 1.0;
     }
 
     /// Factors in place, A = L L^T. Fails with the row of a non-positive pivot.
     pub fn factor(&mut self) -> Result<(), usize> {
-        let (m, b, w) = (self.m, self.b, self.b + 1);
-        let l = &mut self.data;
+        let (m, b) = (self.m, self.b);
+        let w = b + 1;
         for i in 0..m {
-            let first = i.saturating_sub(b);
-            for j in first..=i {
-                let mut s = l[i * w + (i - j)];
-                let k0 = first.max(j.saturating_sub(b));
-                for k in k0..j {
-                    s -= l[i * w + (i - k)] * l[j * w + (j - k)];
-                }
+            let k0 = i.saturating_sub(b);
+            for j in k0..=i {
+                // L[i, k] for k in k0..j, and L[j, k] for the same k: contiguous in both rows.
+                let (row_i, row_j) = (i * w + b - i, j * w + b - j);
+                let s = self.data[row_i + j]
+                    - dot(
+                        &self.data[row_i + k0..row_i + j],
+                        &self.data[row_j + k0..row_j + j],
+                    );
                 if i == j {
                     if !(s > 0.0 && s.is_finite()) {
                         return Err(i);
                     }
-                    l[i * w] = s.sqrt();
+                    self.data[row_i + i] = s.sqrt();
                 } else {
-                    l[i * w + (i - j)] = s / l[j * w];
+                    self.data[row_i + j] = s / self.data[row_j + j];
                 }
             }
         }
@@ -86,34 +117,31 @@ impl BandMatrix {
 
     /// Solves A x = rhs in place after [`BandMatrix::factor`].
     pub fn solve(&self, x: &mut [f64]) {
-        let (m, b, w) = (self.m, self.b, self.b + 1);
-        let l = &self.data;
+        let (m, b) = (self.m, self.b);
+        let w = b + 1;
         for i in 0..m {
-            let mut s = x[i];
-            for k in i.saturating_sub(b)..i {
-                s -= l[i * w + (i - k)] * x[k];
-            }
-            x[i] = s / l[i * w];
+            let k0 = i.saturating_sub(b);
+            let row = i * w + b - i;
+            x[i] = (x[i] - dot(&self.data[row + k0..row + i], &x[k0..i])) / self.data[row + i];
         }
         for i in (0..m).rev() {
             let mut s = x[i];
             for k in i + 1..m.min(i + w) {
-                s -= l[k * w + (k - i)] * x[k];
+                s -= self.data[self.at(k, i)] * x[k];
             }
-            x[i] = s / l[i * w];
+            x[i] = s / self.data[self.at(i, i)];
         }
     }
 
     /// y = A x (before factoring).
     pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
-        let (m, b, w) = (self.m, self.b, self.b + 1);
         y.fill(0.0);
-        for i in 0..m {
-            y[i] += self.data[i * w] * x[i];
-            for d in 1..=b.min(i) {
-                let a = self.data[i * w + d];
-                y[i] += a * x[i - d];
-                y[i - d] += a * x[i];
+        for i in 0..self.m {
+            y[i] += self.data[self.at(i, i)] * x[i];
+            for k in i.saturating_sub(self.b)..i {
+                let a = self.data[self.at(i, k)];
+                y[i] += a * x[k];
+                y[k] += a * x[i];
             }
         }
     }

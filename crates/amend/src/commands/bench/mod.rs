@@ -2,6 +2,7 @@
 
 pub mod extrapolate;
 pub mod kinematics;
+pub mod plan;
 
 use anyhow::Result;
 
@@ -10,6 +11,7 @@ use anyhow::Result;
 pub enum Bench {
     Extrapolate(extrapolate::Args),
     Kinematics(kinematics::Args),
+    Plan(plan::Args),
 }
 
 /// Runs the chosen benchmark.
@@ -17,5 +19,6 @@ pub fn run(bench: Bench) -> Result<()> {
     match bench {
         Bench::Extrapolate(args) => extrapolate::run(args),
         Bench::Kinematics(args) => kinematics::run(args),
+        Bench::Plan(args) => plan::run(args),
     }
 }

@@ -1,0 +1,189 @@
+//! `amend bench plan`: the planner's speed on the study task, how it grows with the waypoint
+//! count, and the two solvers compared on the benchmark set.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use amend_plan::{
+    Method, RobotTask, Settings, TaskSettings, default_seeds, plan, plan_multistart, straight_line,
+};
+use amend_robot::{Robot, Scene};
+use amend_sim::ExperimentConfig;
+use amend_sim::planning_set::{PLANNING_SET, SCENES, WAYPOINTS, planning_set};
+use amend_sim::robot_world::RobotWorld;
+use anyhow::Result;
+use serde::Serialize;
+
+use crate::machine::Machine;
+use crate::timing::{Measurement, measure};
+
+/// Time the planner: the study task at several waypoint counts, and both solvers on the set.
+///
+/// The study task: the JACO2 in scenes/study_wide.toml with its three preferred features
+/// (table, over_table, laptop), planned from the straight line, one thread. Then every problem
+/// of experiments/planning.toml with the default planner (straight line plus two via-point
+/// seeds) under each solver: time, iterations and cost side by side. Takes about a minute.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Print JSON instead of tables.
+    #[arg(long)]
+    json: bool,
+
+    /// Seconds spent timing each configuration.
+    #[arg(long, default_value_t = 1.0, value_name = "SECONDS")]
+    budget: f64,
+}
+
+#[derive(Serialize)]
+struct Growth {
+    method: String,
+    waypoints: usize,
+    time: Measurement,
+    iterations: usize,
+    cost: f64,
+    status: String,
+}
+
+#[derive(Serialize)]
+struct SetRow {
+    problem: String,
+    method: String,
+    milliseconds: f64,
+    iterations: usize,
+    cost: f64,
+    success: bool,
+}
+
+#[derive(Serialize)]
+struct Report {
+    benchmark: &'static str,
+    machine: Machine,
+    study_task: Vec<Growth>,
+    set: Vec<SetRow>,
+}
+
+fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::PenaltyGaussNewton => "penalty-gauss-newton",
+        Method::TrustRegionQp => "trust-region-qp",
+    }
+}
+
+/// Runs the benchmark.
+pub fn run(args: Args) -> Result<()> {
+    anyhow::ensure!(
+        args.budget > 0.0 && args.budget.is_finite(),
+        "--budget is {}, expected seconds > 0",
+        args.budget
+    );
+    let budget = Duration::from_secs_f64(args.budget);
+    let methods = [Method::PenaltyGaussNewton, Method::TrustRegionQp];
+
+    let robot = Arc::new(Robot::jaco2());
+    let scene = Scene::from_toml_str(SCENES[0].1, &robot)?;
+    let task = RobotTask::new(Arc::clone(&robot), scene.clone(), TaskSettings::default())?;
+    let weights = task.features().weights(scene.preferences())?;
+    let problem = task.problem(&weights)?;
+    let mut study_task = Vec::new();
+    for method in methods {
+        let settings = Settings {
+            method,
+            ..Settings::default()
+        };
+        for n in [11, 21, 41, 81] {
+            let init = straight_line(&problem, n)?;
+            let once = plan(&problem, &init, &settings);
+            let time = measure(budget, || plan(&problem, &init, &settings));
+            study_task.push(Growth {
+                method: method_name(method).into(),
+                waypoints: n,
+                time,
+                iterations: once.iterations,
+                cost: once.cost.total,
+                status: format!("{:?}", once.status),
+            });
+        }
+    }
+
+    let world = RobotWorld::new(&ExperimentConfig::default())?;
+    let problems = planning_set(PLANNING_SET, &world)?;
+    let mut set = Vec::new();
+    for p in &problems {
+        let problem = p.task.problem(&p.weights)?;
+        let seeds = default_seeds(&problem, WAYPOINTS)?;
+        for method in methods {
+            let settings = Settings {
+                method,
+                ..Settings::default()
+            };
+            let solution = plan_multistart(&problem, &seeds, &settings).expect("seeds");
+            set.push(SetRow {
+                problem: p.label.clone(),
+                method: method_name(method).into(),
+                milliseconds: solution.time.as_secs_f64() * 1e3,
+                iterations: solution.iterations,
+                cost: solution.cost.total,
+                success: solution.status.is_success(),
+            });
+        }
+    }
+
+    let report = Report {
+        benchmark: "plan",
+        machine: Machine::this(),
+        study_task,
+        set,
+    };
+    if args.json {
+        return crate::commands::print_all(&serde_json::to_string_pretty(&report)?);
+    }
+    let mut text = format!(
+        "{}\nstudy task (study_wide, table + over_table + laptop), straight-line start, one thread\n\n{:<22} {:>5} {:>12} {:>6} {:>10}  status\n",
+        report.machine.line(),
+        "method",
+        "n",
+        "median ms",
+        "iters",
+        "cost"
+    );
+    for g in &report.study_task {
+        text.push_str(&format!(
+            "{:<22} {:>5} {:>12.3} {:>6} {:>10.5}  {}\n",
+            g.method,
+            g.waypoints,
+            g.time.median_ns / 1e6,
+            g.iterations,
+            g.cost,
+            g.status
+        ));
+    }
+    text.push_str(&format!("\nbenchmark set: {} problems, default planner (straight line + 2 via-point seeds), n = {WAYPOINTS}\n", problems.len()));
+    let (mut faster, mut cheaper, mut costlier) = (0, 0, 0);
+    let mut totals = [0.0f64; 2];
+    let mut failures = [0usize; 2];
+    for pair in report.set.chunks(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        totals[0] += a.milliseconds;
+        totals[1] += b.milliseconds;
+        failures[0] += usize::from(!a.success);
+        failures[1] += usize::from(!b.success);
+        if a.milliseconds < b.milliseconds {
+            faster += 1;
+        }
+        let scale = b.cost.abs().max(1e-9);
+        if a.cost < b.cost - 1e-3 * scale {
+            cheaper += 1;
+        } else if a.cost > b.cost + 1e-3 * scale {
+            costlier += 1;
+        }
+    }
+    let n = report.set.len() / 2;
+    text.push_str(&format!(
+        "  penalty-gauss-newton: {:.1} ms per problem, {} failures\n  trust-region-qp:      {:.1} ms per problem, {} failures\n  penalty-gauss-newton faster on {faster} of {n}; cheaper by > 0.1% on {cheaper}, costlier by > 0.1% on {costlier}\n",
+        totals[0] / n as f64,
+        failures[0],
+        totals[1] / n as f64,
+        failures[1]
+    ));
+    crate::commands::print_all(&text)
+}
