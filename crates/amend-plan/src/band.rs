@@ -125,11 +125,14 @@ impl BandMatrix {
             x[i] = (x[i] - dot(&self.data[row + k0..row + i], &x[k0..i])) / self.data[row + i];
         }
         for i in (0..m).rev() {
-            let mut s = x[i];
-            for k in i + 1..m.min(i + w) {
-                s -= self.data[self.at(k, i)] * x[k];
-            }
-            x[i] = s / self.data[self.at(i, i)];
+            let below = i + 1..m.min(i + w);
+            let s: f64 = below
+                .clone()
+                .map(|k| self.data[self.at(k, i)])
+                .zip(&x[below])
+                .map(|(l, v)| l * v)
+                .sum();
+            x[i] = (x[i] - s) / self.data[self.at(i, i)];
         }
     }
 
