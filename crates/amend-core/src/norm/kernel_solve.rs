@@ -1,7 +1,7 @@
 //! Influence from a kernel G = A^{-1}: P = G[:, S] (G[S, S])^{-1} E_C, where E_C picks the
 //! corrected columns of the pinned set S. Costs O(|S|^3 + n |S|) per extrapolation.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Matrix3};
 
 use crate::constraints::Constraints;
 use crate::error::{Error, Result};
@@ -24,6 +24,38 @@ fn norm1(m: &DMatrix<f64>) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// (G[S, S])^{-1} and its 1-norm condition number, or None if singular.
+type Inverse = Option<(DMatrix<f64>, f64)>;
+
+/// One correction pins 2 or 3 waypoints: invert G[S, S] on the stack, in closed form (padded
+/// with the identity to 3 x 3), which is fast and as accurate as Cholesky at this size.
+fn small_inverse(fixed: &[usize], g: &impl Kernel) -> Inverse {
+    let s = fixed.len();
+    let m = Matrix3::from_fn(|a, b| match (a < s, b < s) {
+        (true, true) => g.entry(fixed[a], fixed[b]),
+        _ => f64::from(u8::from(a == b)),
+    });
+    let inv = m.try_inverse()?;
+    let norm = |x: &Matrix3<f64>| {
+        (0..s)
+            .map(|b| (0..s).map(|a| x[(a, b)].abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    };
+    let condition = norm(&m) * norm(&inv);
+    Some((DMatrix::from_fn(s, s, |a, b| inv[(a, b)]), condition))
+}
+
+/// Larger systems through Cholesky, which stays accurate up to the condition limit where a
+/// cofactor formula would not.
+fn cholesky_inverse(fixed: &[usize], g: &impl Kernel) -> Inverse {
+    let s = fixed.len();
+    let g_ss = DMatrix::from_fn(s, s, |a, b| g.entry(fixed[a], fixed[b]));
+    let norm = norm1(&g_ss);
+    let inv = g_ss.cholesky()?.inverse();
+    let condition = norm * norm1(&inv);
+    Some((inv, condition))
+}
+
 /// The influence matrix for kernel `g`, refusing ill-conditioned pinned sets.
 pub(crate) fn kernel_influence(
     constraints: &Constraints,
@@ -33,26 +65,18 @@ pub(crate) fn kernel_influence(
 ) -> Result<DMatrix<f64>> {
     let fixed = constraints.fixed();
     let s = fixed.len();
-    let g_ss = DMatrix::from_fn(s, s, |a, b| g.entry(fixed[a], fixed[b]));
-    let norm = norm1(&g_ss);
-    // One correction pins 2 or 3 waypoints: nalgebra inverts those in closed form, which is
-    // fast and as accurate as Cholesky at these sizes. Larger systems go through Cholesky,
-    // which stays accurate up to the condition limit where a 4 x 4 cofactor formula does not.
     let inverse = if s <= 3 {
-        g_ss.try_inverse()
+        small_inverse(fixed, g)
     } else {
-        g_ss.cholesky().map(|c| c.inverse())
+        cholesky_inverse(fixed, g)
     };
-    let condition = inverse
-        .as_ref()
-        .map_or(f64::INFINITY, |inv| norm * norm1(inv));
     let inverse = match inverse {
-        Some(inv) if condition <= CONDITION_LIMIT => inv,
-        _ => {
+        Some((inv, condition)) if condition <= CONDITION_LIMIT => inv,
+        other => {
             return Err(Error::IllConditionedKernel {
                 norm: label(),
                 indices: fixed.to_vec(),
-                condition,
+                condition: other.map_or(f64::INFINITY, |(_, c)| c),
                 limit: CONDITION_LIMIT,
                 hint: hint.to_string(),
             });
