@@ -2,7 +2,6 @@
 //! environment x norm x user, in parallel, with results appended as runs finish.
 
 use std::collections::BTreeMap;
-use std::sync::Mutex;
 use std::time::Instant;
 
 use amend_core::{InnerProduct, Norm};
@@ -16,7 +15,7 @@ use crate::error::SimError;
 use crate::results::{ResultRow, UnitKey};
 use crate::runner::{IterationRecord, Learning, Reference, Silent, run};
 use crate::seeds::derive;
-use crate::task::Task;
+use crate::task::{PlanClock, Task, Timed};
 use crate::user::{SimulatedUser, UserModel};
 
 /// Where tasks come from: random environments and the study scenes.
@@ -112,10 +111,33 @@ pub struct Tuning {
 pub struct Stats {
     /// Learning runs done.
     pub runs: usize,
-    /// Plans made (optimal trajectories included).
+    /// Plans made (optimal trajectories included; a plan from several seeds counts once).
     pub plans: usize,
     /// Wall-clock time of the phase.
     pub seconds: f64,
+    /// Time spent planning, summed over threads.
+    pub planning_seconds: f64,
+    /// Time spent in environments (setting them up and running), summed over threads.
+    pub busy_seconds: f64,
+}
+
+/// Sums time spent in environments across threads.
+#[derive(Default)]
+struct BusyClock(std::sync::atomic::AtomicU64);
+
+impl BusyClock {
+    fn time<R>(&self, f: impl FnOnce() -> R) -> R {
+        let start = Instant::now();
+        let out = f();
+        self.0.fetch_add(
+            start.elapsed().as_nanos() as u64,
+            std::sync::atomic::Ordering::Relaxed,
+        );
+        out
+    }
+    fn seconds(&self) -> f64 {
+        self.0.load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-9
+    }
 }
 
 /// An environment to set up and the runs to do in it.
@@ -246,8 +268,7 @@ fn grid_scores<T: Task + ?Sized>(
     iterations: usize,
     seed: u64,
     progress: &dyn Progress,
-) -> Result<(Vec<Score>, usize), SimError> {
-    let mut plans = 0;
+) -> Result<Vec<Score>, SimError> {
     let mut scores = Vec::new();
     for norm in norms {
         for &beta in betas {
@@ -259,7 +280,6 @@ fn grid_scores<T: Task + ?Sized>(
             };
             let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, "noise", &[]));
             let records = run(task, reference, &learning, &mut rng, &mut Silent)?;
-            plans += records.len();
             let score =
                 records[1..].iter().map(|r| r.normalized_cost).sum::<f64>() / iterations as f64;
             scores.push(Score {
@@ -271,7 +291,7 @@ fn grid_scores<T: Task + ?Sized>(
             progress.advance();
         }
     }
-    Ok((scores, plans))
+    Ok(scores)
 }
 
 /// Averages scores over environments and picks, per norm, the beta with the lowest mean.
@@ -349,56 +369,69 @@ pub fn tune<W: World>(
         model: config.users[0],
         noise: config.noise,
     };
-    let sim: Vec<(Vec<Score>, usize)> = environments
+    let plans = PlanClock::default();
+    let busy = BusyClock::default();
+    let sim: Vec<Vec<Score>> = environments
         .par_iter()
         .map(|&(k, m, seed)| {
-            let (task, truth) = world.random(k, m, seed)?;
-            let reference = Reference::new(&task, &truth);
-            let (scores, plans) = grid_scores(
-                "sim",
-                &task,
-                &reference,
-                &norms,
-                &betas,
-                user,
-                config.iterations,
-                seed,
-                progress,
-            )?;
-            Ok((scores, plans + 1 + config.planner.restarts))
+            busy.time(|| {
+                let (task, truth) = world.random(k, m, seed)?;
+                let task = Timed {
+                    task: &task,
+                    clock: &plans,
+                };
+                let reference = Reference::new(&task, &truth);
+                grid_scores(
+                    "sim",
+                    &task,
+                    &reference,
+                    &norms,
+                    &betas,
+                    user,
+                    config.iterations,
+                    seed,
+                    progress,
+                )
+            })
         })
         .collect::<Result<_, SimError>>()?;
     let pilot = SimulatedUser {
         model: UserModel::Largest,
         noise: 0.0,
     };
-    let studied: Vec<(Vec<Score>, usize)> = study
+    let studied: Vec<Vec<Score>> = study
         .par_iter()
         .map(|scene| {
-            let reference = Reference::new(&scene.task, &scene.truth);
-            grid_scores(
-                "study",
-                &scene.task,
-                &reference,
-                &study_norms,
-                &betas,
-                pilot,
-                config.study.iterations,
-                config.seed,
-                progress,
-            )
+            busy.time(|| {
+                let task = Timed {
+                    task: &scene.task,
+                    clock: &plans,
+                };
+                let reference = Reference::new(&task, &scene.truth);
+                grid_scores(
+                    "study",
+                    &task,
+                    &reference,
+                    &study_norms,
+                    &betas,
+                    pilot,
+                    config.study.iterations,
+                    config.seed,
+                    progress,
+                )
+            })
         })
         .collect::<Result<_, SimError>>()?;
     progress.end();
-    let plans = sim.iter().chain(&studied).map(|(_, p)| p).sum();
-    let (chosen, mut scores) = choose(sim.into_iter().map(|(s, _)| s).collect(), &norms);
-    let (study_chosen, study_scores) =
-        choose(studied.into_iter().map(|(s, _)| s).collect(), &study_norms);
+    let (chosen, mut scores) = choose(sim, &norms);
+    let (study_chosen, study_scores) = choose(studied, &study_norms);
     scores.extend(study_scores);
     let stats = Stats {
         runs: total,
-        plans,
+        plans: plans.plans(),
         seconds: clock.elapsed().as_secs_f64(),
+        planning_seconds: plans.seconds(),
+        busy_seconds: busy.seconds(),
     };
     Ok((
         Tuning {
@@ -427,9 +460,21 @@ pub fn evaluate<W: World>(
         Vec::new()
     };
     let scene_names: Vec<String> = study.iter().map(|s| s.name.clone()).collect();
+    let plans = PlanClock::default();
+    let busy = BusyClock::default();
     let study_references: Vec<Reference> = study
         .iter()
-        .map(|s| Reference::new(&s.task, &s.truth))
+        .map(|s| {
+            busy.time(|| {
+                Reference::new(
+                    &Timed {
+                        task: &s.task,
+                        clock: &plans,
+                    },
+                    &s.truth,
+                )
+            })
+        })
         .collect();
     let todo: Vec<(&Job, Vec<usize>)> = jobs
         .iter()
@@ -444,60 +489,72 @@ pub fn evaluate<W: World>(
         .collect();
     let total: usize = todo.iter().map(|(_, p)| p.len()).sum();
     progress.begin("learning runs", total);
-    let plans = Mutex::new(0usize);
     let outcome: Result<(), SimError> = todo.par_iter().try_for_each(|(job, pending)| {
-        let keys = job_units(job, &scene_names);
-        let run_pending = |task: &W::Task, reference: &Reference, noise: f64, iterations: usize| {
-            for &r in pending {
-                let (norm_label, model) = &job.runs[r];
-                let norm: Norm = norm_label.parse()?;
-                let betas = if job.scene.is_some() {
-                    &tuning.study
-                } else {
-                    &tuning.chosen
-                };
-                let beta = *betas.get(&norm.label()).ok_or_else(|| {
+        busy.time(|| {
+            let keys = job_units(job, &scene_names);
+            let run_pending =
+                |task: &W::Task, reference: &Reference, noise: f64, iterations: usize| {
+                    let task = Timed {
+                        task,
+                        clock: &plans,
+                    };
+                    for &r in pending {
+                        let (norm_label, model) = &job.runs[r];
+                        let norm: Norm = norm_label.parse()?;
+                        let betas = if job.scene.is_some() {
+                            &tuning.study
+                        } else {
+                            &tuning.chosen
+                        };
+                        let beta = *betas.get(&norm.label()).ok_or_else(|| {
                     SimError::Task(format!(
                         "no tuned beta for norm {norm_label}: add it to `norms` so that it is tuned"
                     ))
                 })?;
-                let learning = Learning {
-                    norm,
-                    beta,
-                    user: SimulatedUser {
-                        model: *model,
-                        noise,
-                    },
-                    iterations,
+                        let learning = Learning {
+                            norm,
+                            beta,
+                            user: SimulatedUser {
+                                model: *model,
+                                noise,
+                            },
+                            iterations,
+                        };
+                        let mut rng = ChaCha8Rng::seed_from_u64(derive(job.seed, "noise", &[]));
+                        let records = run(&task, reference, &learning, &mut rng, &mut Silent)?;
+                        sink(&rows_of(&keys[r], beta, &records))?;
+                        progress.advance();
+                    }
+                    Ok::<(), SimError>(())
                 };
-                let mut rng = ChaCha8Rng::seed_from_u64(derive(job.seed, "noise", &[]));
-                let records = run(task, reference, &learning, &mut rng, &mut Silent)?;
-                *plans.lock().expect("not poisoned") += records.len();
-                sink(&rows_of(&keys[r], beta, &records))?;
-                progress.advance();
+            match job.scene {
+                None => {
+                    let (task, truth) = world.random(job.types, job.instances, job.seed)?;
+                    let reference = Reference::new(
+                        &Timed {
+                            task: &task,
+                            clock: &plans,
+                        },
+                        &truth,
+                    );
+                    run_pending(&task, &reference, config.noise, config.iterations)
+                }
+                Some(s) => run_pending(
+                    &study[s].task,
+                    &study_references[s],
+                    config.study.noise,
+                    config.study.iterations,
+                ),
             }
-            Ok::<(), SimError>(())
-        };
-        match job.scene {
-            None => {
-                let (task, truth) = world.random(job.types, job.instances, job.seed)?;
-                let reference = Reference::new(&task, &truth);
-                *plans.lock().expect("not poisoned") += 1 + config.planner.restarts;
-                run_pending(&task, &reference, config.noise, config.iterations)
-            }
-            Some(s) => run_pending(
-                &study[s].task,
-                &study_references[s],
-                config.study.noise,
-                config.study.iterations,
-            ),
-        }
+        })
     });
     progress.end();
     outcome?;
     Ok(Stats {
         runs: total,
-        plans: plans.into_inner().expect("not poisoned"),
+        plans: plans.plans(),
         seconds: clock.elapsed().as_secs_f64(),
+        planning_seconds: plans.seconds(),
+        busy_seconds: busy.seconds(),
     })
 }

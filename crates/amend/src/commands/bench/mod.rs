@@ -3,6 +3,7 @@
 pub mod extrapolate;
 pub mod kinematics;
 pub mod plan;
+pub mod sim;
 
 use anyhow::Result;
 
@@ -12,6 +13,7 @@ pub enum Bench {
     Extrapolate(extrapolate::Args),
     Kinematics(kinematics::Args),
     Plan(plan::Args),
+    Sim(sim::Args),
 }
 
 /// Runs the chosen benchmark.
@@ -20,5 +22,6 @@ pub fn run(bench: Bench) -> Result<()> {
         Bench::Extrapolate(args) => extrapolate::run(args),
         Bench::Kinematics(args) => kinematics::run(args),
         Bench::Plan(args) => plan::run(args),
+        Bench::Sim(args) => sim::run(args),
     }
 }
