@@ -75,19 +75,18 @@ fn kernel(x: f64) -> (f64, f64, f64) {
 
 /// The sines and cosines of eight values at once.
 ///
-/// On x86-64 CPUs with AVX2 (detected at run time) the branch-free kernel runs four lanes per
-/// instruction, about twice as fast as one value at a time; the answers are bit-identical
-/// either way, since no operation is fused or reordered.
-#[inline]
+/// Branch-free for arguments below 1e5 rad, so that the compiler keeps the lanes in vector
+/// registers: four per instruction when inlined into a function compiled for AVX2 (as the
+/// kinematics' AVX2 backend is), about twice as fast as one value at a time. The answers are
+/// bit-identical either way, since no operation is fused or reordered.
+#[inline(always)]
 pub fn sin_cos_8(xs: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
-    // NaN fails this comparison too.
-    let in_range = xs.iter().all(|x| x.abs() < REDUCTION_LIMIT);
-    #[cfg(target_arch = "x86_64")]
-    if in_range && std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: AVX2 is available on this CPU, checked just above.
-        return unsafe { sin_cos_8_avx2(xs) };
-    }
-    if in_range {
+    // NaN fails this comparison too. All eight are compared (no early exit), which the
+    // compiler does in two vector comparisons.
+    if xs
+        .iter()
+        .fold(true, |ok, x| ok & (x.abs() < REDUCTION_LIMIT))
+    {
         return sin_cos_lanes(*xs);
     }
     let (mut sines, mut cosines) = ([0.0; 8], [0.0; 8]);
@@ -95,12 +94,6 @@ pub fn sin_cos_8(xs: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
         (*s, *c) = sin_cos(*x);
     }
     (sines, cosines)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn sin_cos_8_avx2(xs: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
-    sin_cos_lanes(*xs)
 }
 
 /// The kernel of [`sin_cos`] on `L` lanes in lockstep, with no data-dependent branch, so that
@@ -163,6 +156,15 @@ mod tests {
         for _ in 0..20_000 {
             let xs: [f64; 8] = std::array::from_fn(|_| rng.random_range(-50.0..50.0));
             let (s, c) = sin_cos_8(&xs);
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                #[target_feature(enable = "avx2")]
+                fn with_avx2(xs: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
+                    sin_cos_8(xs)
+                }
+                // SAFETY: AVX2 is available, checked just above.
+                assert_eq!((s, c), unsafe { with_avx2(&xs) });
+            }
             for i in 0..8 {
                 assert_eq!((s[i], c[i]), sin_cos(xs[i]), "x = {}", xs[i]);
             }

@@ -10,6 +10,9 @@ use nalgebra::{Isometry, Matrix3, Matrix6xX, Rotation3, Translation3, Vector3};
 use crate::error::{Result, RobotError};
 use crate::fast_trig::sin_cos_8;
 use crate::robot::Robot;
+#[cfg(target_arch = "x86_64")]
+use crate::simd::avx2::Avx2;
+use crate::simd::{Lanes, Portable, dispatch};
 
 /// The world pose of every link frame and the tip, and every joint's world axis, at one
 /// configuration. Make one with [`Robot::frames`] and reuse it.
@@ -81,11 +84,12 @@ impl TrajectoryFrames {
     }
 }
 
+/// The isometry of rotation columns `r` and position `p`.
 #[inline(always)]
-fn isometry(rotation: Matrix3<f64>, translation: Vector3<f64>) -> IsometryMatrix3<f64> {
+fn isometry<L: Lanes>(r: &[L; 3], p: L) -> IsometryMatrix3<f64> {
     Isometry::from_parts(
-        Translation3::from(translation),
-        Rotation3::from_matrix_unchecked(rotation),
+        Translation3::from(p.vector()),
+        Rotation3::from_matrix_unchecked(Matrix3::from_columns(&r.map(|c| c.vector()))),
     )
 }
 
@@ -103,68 +107,73 @@ impl Robot {
         Matrix6xX::zeros(self.dof())
     }
 
-    /// Walks the chain at `q`, calling `visit(i, rotation, origin, world axis)` for each joint
-    /// frame, and returns the last link's rotation and position.
+    /// Walks the chain at `q` in the lanes of `L`, calling `visit(i, rotation columns,
+    /// origin, world axis)` for each joint frame, and returns the tip's rotation columns and
+    /// position. Callers run it under [`dispatch!`], once per backend.
     ///
-    /// The rotation is kept as three column vectors in locals (not a matrix indexed at run
+    /// The rotation is kept as three column vectors in registers (not a matrix indexed at run
     /// time, which the compiler keeps in memory): the chain is one long dependency, and its
-    /// latency is what this loop costs.
+    /// latency and the instructions per joint are what this loop costs.
     #[inline(always)]
-    fn walk(
+    fn walk<L: Lanes>(
         &self,
         q: &[f64],
-        mut visit: impl FnMut(usize, &Matrix3<f64>, &Vector3<f64>, &Vector3<f64>),
-    ) -> (Matrix3<f64>, Vector3<f64>) {
+        mut visit: impl FnMut(usize, &[L; 3], L, L),
+    ) -> ([L; 3], L) {
         // Sines and cosines first, in a loop of independent iterations that pipelines well.
         const CHUNK: usize = 8;
-        let (mut c0, mut c1, mut c2) = (Vector3::x(), Vector3::y(), Vector3::z());
-        let mut p = Vector3::zeros();
+        let mut r = [Vector3::x(), Vector3::y(), Vector3::z()].map(|v| L::from_vector(&v));
+        let mut p = L::from_vector(&Vector3::zeros());
+        // Column j of r m: sum_k r_k m_kj.
+        let product = |r: &[L; 3], m: &Matrix3<f64>| {
+            let column = |j: usize| r[0] * m[(0, j)] + r[1] * m[(1, j)] + r[2] * m[(2, j)];
+            [column(0), column(1), column(2)]
+        };
+        let apply = |r: &[L; 3], t: &Vector3<f64>| r[0] * t.x + r[1] * t.y + r[2] * t.z;
         for (chunk, (steps, values)) in self.steps.chunks(CHUNK).zip(q.chunks(CHUNK)).enumerate() {
+            // A `memcpy` call, which is cheaper here than a copy lane by lane of a run-time
+            // count (a chain of compares and scalar moves).
             let mut angles = [0.0; CHUNK];
-            for (angle, &value) in angles.iter_mut().zip(values) {
-                *angle = value;
-            }
+            angles[..values.len()].copy_from_slice(values);
             let (sines, cosines) = sin_cos_8(&angles);
             for (k, (step, &value)) in steps.iter().zip(values).enumerate() {
-                let t = &step.origin.translation;
-                p += c0 * t.x + c1 * t.y + c2 * t.z;
+                p = p + apply(&r, &step.origin.translation);
                 let (s, c) = (sines[k], cosines[k]);
                 let axis;
-                if let Some([(i0, s0), (i1, s1), (i2, s2)]) = step.z_permutation {
-                    // r R_o has columns sign_j * r[:, index_j]; R_o Rot_z(theta) then gives
-                    // (c a0 + s a1, c a1 - s a0, a2). Signs fold into the scalars.
-                    let pick = |i: usize| match i {
-                        0 => c0,
-                        1 => c1,
-                        _ => c2,
+                if let Some([(i0, s0), (i1, s1), (_, s2)]) = step.z_permutation {
+                    // r R_o has columns b_j = sign_j * r[:, index_j]; R_o Rot_z(theta) then gives
+                    // (c b0 + s b1, c b1 - s b0, b2). A match on
+                    // the permutation keeps the columns in registers (indexing would store
+                    // them to memory and load them back).
+                    let [r0, r1, r2] = r;
+                    let (a0, a1, a2) = match (i0, i1) {
+                        (0, 1) => (r0, r1, r2),
+                        (0, _) => (r0, r2, r1),
+                        (1, 0) => (r1, r0, r2),
+                        (1, _) => (r1, r2, r0),
+                        (_, 0) => (r2, r0, r1),
+                        _ => (r2, r1, r0),
                     };
-                    let (a0, a1, a2) = (pick(i0), pick(i1), pick(i2));
+                    // Signs first: products by +-1 are exact, and c and s stay broadcast
+                    // from memory instead of being multiplied and broadcast per term.
+                    let (b0, b1) = (a0 * s0, a1 * s1);
                     axis = a2 * s2;
-                    c0 = a0 * (c * s0) + a1 * (s * s1);
-                    c1 = a1 * (c * s1) - a0 * (s * s0);
-                    c2 = axis;
+                    r = [b0 * c + b1 * s, b1 * c - b0 * s, axis];
                 } else {
-                    axis = c0 * step.axis_in_parent.x
-                        + c1 * step.axis_in_parent.y
-                        + c2 * step.axis_in_parent.z;
+                    axis = apply(&r, &step.axis_in_parent);
                     let m = if step.rotational {
                         step.p0 + step.p1 * c + step.p2 * s
                     } else {
-                        p += axis * value;
+                        p = p + axis * value;
                         step.origin.rotation
                     };
-                    let column = |j: usize| c0 * m[(0, j)] + c1 * m[(1, j)] + c2 * m[(2, j)];
-                    (c0, c1, c2) = (column(0), column(1), column(2));
+                    r = product(&r, &m);
                 }
-                visit(
-                    chunk * CHUNK + k,
-                    &Matrix3::from_columns(&[c0, c1, c2]),
-                    &p,
-                    &axis,
-                );
+                visit(chunk * CHUNK + k, &r, p, axis);
             }
         }
-        (Matrix3::from_columns(&[c0, c1, c2]), p)
+        let tip = &self.tip_offset;
+        (product(&r, &tip.rotation), p + apply(&r, &tip.translation))
     }
 
     /// Forward kinematics: the world pose of every link and the tip at `q`, into `frames`.
@@ -176,6 +185,18 @@ impl Robot {
         self.check_frames(frames)?;
         self.fk_unchecked(q, frames);
         Ok(())
+    }
+
+    fn check_jacobian(&self, jacobian: &Matrix6xX<f64>) -> Result<()> {
+        if jacobian.ncols() == self.dof() {
+            Ok(())
+        } else {
+            Err(RobotError::BufferSize {
+                what: "the Jacobian buffer (columns)",
+                len: jacobian.ncols(),
+                expected: self.dof(),
+            })
+        }
     }
 
     fn check_frames(&self, frames: &Frames) -> Result<()> {
@@ -192,26 +213,114 @@ impl Robot {
 
     #[inline]
     pub(crate) fn fk_unchecked(&self, q: &[f64], frames: &mut Frames) {
+        dispatch!(
+            avx2: self.fk_avx2(q, frames),
+            portable: self.fk_lanes::<Portable>(q, frames),
+        )
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn fk_avx2(&self, q: &[f64], frames: &mut Frames) {
+        self.fk_lanes::<Avx2>(q, frames)
+    }
+
+    #[inline(always)]
+    fn fk_lanes<L: Lanes>(&self, q: &[f64], frames: &mut Frames) {
         let Frames { poses, axes } = frames;
-        let (r, p) = self.walk(q, |i, r, p, axis| {
-            poses[i] = isometry(*r, *p);
-            axes[i] = *axis;
+        let (r, p) = self.walk::<L>(q, |i, r, p, axis| {
+            poses[i] = isometry(r, p);
+            axes[i] = axis.vector();
         });
-        let dof = self.dof();
-        poses[dof] = isometry(
-            r * self.tip_offset.rotation,
-            p + r * self.tip_offset.translation,
-        );
+        poses[self.dof()] = isometry(&r, p);
     }
 
     /// The tip's world pose at `q` (no buffer needed).
     pub fn tip_pose(&self, q: &[f64]) -> Result<IsometryMatrix3<f64>> {
         self.check_length(q)?;
-        let (r, p) = self.walk(q, |_, _, _, _| {});
-        Ok(isometry(
-            r * self.tip_offset.rotation,
-            p + r * self.tip_offset.translation,
+        Ok(dispatch!(
+            avx2: self.tip_pose_avx2(q),
+            portable: self.tip_pose_lanes::<Portable>(q),
         ))
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn tip_pose_avx2(&self, q: &[f64]) -> IsometryMatrix3<f64> {
+        self.tip_pose_lanes::<Avx2>(q)
+    }
+
+    #[inline(always)]
+    fn tip_pose_lanes<L: Lanes>(&self, q: &[f64]) -> IsometryMatrix3<f64> {
+        let (r, p) = self.walk::<L>(q, |_, _, _, _| {});
+        isometry(&r, p)
+    }
+
+    /// The tip's world pose at `q`, and its 6 x dof Jacobian (as [`Robot::tip_jacobian`]
+    /// gives) into `jacobian`, without the other links' frames: what task features need at
+    /// each sample of a path.
+    ///
+    /// Faster than [`Robot::forward_kinematics`] plus [`Robot::tip_jacobian`]: a rotational
+    /// joint's column z x (p_tip - o) is computed as z x p_tip - z x o, with z x o taken
+    /// during the walk while z and o are in registers. Agrees with the two-step result to
+    /// rounding (tested to 1e-14).
+    pub fn tip_pose_and_jacobian(
+        &self,
+        q: &[f64],
+        jacobian: &mut Matrix6xX<f64>,
+    ) -> Result<IsometryMatrix3<f64>> {
+        self.check_length(q)?;
+        self.check_jacobian(jacobian)?;
+        Ok(self.tip_pose_and_jacobian_unchecked(q, jacobian.as_mut_slice()))
+    }
+
+    /// [`Robot::tip_pose_and_jacobian`] into a column-major slice of 6 * dof values.
+    #[inline]
+    pub(crate) fn tip_pose_and_jacobian_unchecked(
+        &self,
+        q: &[f64],
+        out: &mut [f64],
+    ) -> IsometryMatrix3<f64> {
+        dispatch!(
+            avx2: self.tip_pose_and_jacobian_avx2(q, out),
+            portable: self.tip_pose_and_jacobian_lanes::<Portable>(q, out),
+        )
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn tip_pose_and_jacobian_avx2(&self, q: &[f64], out: &mut [f64]) -> IsometryMatrix3<f64> {
+        self.tip_pose_and_jacobian_lanes::<Avx2>(q, out)
+    }
+
+    #[inline(always)]
+    fn tip_pose_and_jacobian_lanes<L: Lanes>(
+        &self,
+        q: &[f64],
+        out: &mut [f64],
+    ) -> IsometryMatrix3<f64> {
+        // First pass: (z x o, z) for a rotational joint, (z, 0) for a prismatic one.
+        let mut walk_columns = out.chunks_exact_mut(6).zip(&self.steps);
+        let (r, tip) = self.walk::<L>(q, |_, _, origin, axis| {
+            let (column, step) = walk_columns.next().expect("one column per joint");
+            let (linear, angular) = column.split_at_mut(3);
+            if step.rotational {
+                linear.copy_from_slice(axis.cross(origin).vector().as_slice());
+                angular.copy_from_slice(axis.vector().as_slice());
+            } else {
+                linear.copy_from_slice(axis.vector().as_slice());
+                angular.fill(0.0);
+            }
+        });
+        // Second pass, with the tip known: z x p_tip - z x o.
+        let columns = out.chunks_exact_mut(6).zip(&self.steps);
+        for (column, _) in columns.filter(|(_, step)| step.rotational) {
+            let (linear, angular) = column.split_at_mut(3);
+            let z = L::from_slice(angular);
+            let v = z.cross(tip) - L::from_slice(linear);
+            linear.copy_from_slice(v.vector().as_slice());
+        }
+        isometry(&r, tip)
     }
 
     /// The 6 x dof geometric Jacobian of the world point `point`, moving with link `link`
@@ -228,13 +337,7 @@ impl Robot {
         out: &mut Matrix6xX<f64>,
     ) -> Result<()> {
         self.check_frames(frames)?;
-        if out.ncols() != self.dof() {
-            return Err(RobotError::BufferSize {
-                what: "the Jacobian buffer (columns)",
-                len: out.ncols(),
-                expected: self.dof(),
-            });
-        }
+        self.check_jacobian(out)?;
         if link > self.dof() {
             return Err(RobotError::LinkIndex {
                 index: link,
@@ -303,5 +406,56 @@ impl Robot {
         }
         out.n = n;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The built-in arm and the test fixtures.
+    fn robots() -> Vec<Robot> {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/");
+        let mut all = vec![Robot::jaco2()];
+        for (file, base, tip) in [
+            ("panda_like.urdf", "world", "hand"),
+            ("iiwa_like.urdf", "iiwa_link_0", "iiwa_link_ee"),
+            ("gantry.urdf", "floor", "hand"),
+        ] {
+            all.push(Robot::from_urdf_file(format!("{dir}{file}"), base, tip).unwrap());
+        }
+        all
+    }
+
+    /// The AVX2 backend (where this CPU has it) gives the portable one's answers bit for bit.
+    #[test]
+    fn both_backends_agree_bit_for_bit() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let mut rng = ChaCha8Rng::seed_from_u64(21);
+            for robot in robots() {
+                let (mut a, mut b) = (robot.frames(), robot.frames());
+                let (mut ja, mut jb) = (vec![0.0; 6 * robot.dof()], vec![0.0; 6 * robot.dof()]);
+                for _ in 0..200 {
+                    // Beyond the limits too: the backends must agree everywhere.
+                    let q: Vec<f64> = (0..robot.dof())
+                        .map(|_| rng.random_range(-7.0..7.0))
+                        .collect();
+                    robot.fk_lanes::<Portable>(&q, &mut a);
+                    // SAFETY: AVX2 is available, checked above.
+                    unsafe { robot.fk_avx2(&q, &mut b) };
+                    assert_eq!(a.poses, b.poses);
+                    assert_eq!(a.axes, b.axes);
+                    let pa = robot.tip_pose_and_jacobian_lanes::<Portable>(&q, &mut ja);
+                    // SAFETY: as above.
+                    let pb = unsafe { robot.tip_pose_and_jacobian_avx2(&q, &mut jb) };
+                    assert_eq!((pa, &ja), (pb, &jb));
+                }
+            }
+            return;
+        }
+        eprintln!("no AVX2 on this CPU: only the portable backend runs");
     }
 }

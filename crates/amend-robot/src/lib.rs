@@ -14,6 +14,7 @@ mod kinematics;
 mod robot;
 mod scene;
 mod scene_toml;
+mod simd;
 mod urdf_chain;
 
 pub use capsule::Capsule;

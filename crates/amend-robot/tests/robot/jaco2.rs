@@ -27,20 +27,19 @@ fn assert_reference(robot: &Robot) {
             tip.translation.vector[i],
             P_REF[i]
         );
-        for j in 0..3 {
+        for (j, reference) in R_REF[i].iter().enumerate() {
             let r = tip.rotation.matrix()[(i, j)];
             assert!(
-                (r - R_REF[i][j]).abs() < 1e-8,
-                "R[{i}][{j}] = {r}, reference {}",
-                R_REF[i][j]
+                (r - reference).abs() < 1e-8,
+                "R[{i}][{j}] = {r}, reference {reference}"
             );
         }
     }
     let up = robot.tip_pose(&[0.0, PI, 0.0, PI, 0.0, PI, 0.0]).unwrap();
     let expected = [0.0, -0.0098, 1.2603];
-    for i in 0..3 {
+    for (i, e) in expected.iter().enumerate() {
         assert!(
-            (up.translation.vector[i] - expected[i]).abs() < 1e-8,
+            (up.translation.vector[i] - e).abs() < 1e-8,
             "{:?}",
             up.translation
         );

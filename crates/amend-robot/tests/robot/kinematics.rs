@@ -89,6 +89,66 @@ fn tip_pose_and_jacobian_agree_with_k() {
 }
 
 #[test]
+fn fused_tip_pose_and_jacobian_agree_with_k_and_the_two_step_path() {
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    for (path, tip, robot) in robots() {
+        let arm = k_chain(&path, &tip);
+        let mut frames = robot.frames();
+        let mut two_step = robot.jacobian_buffer();
+        let mut fused = robot.jacobian_buffer();
+        for _ in 0..300 {
+            let q = random_configuration(&robot, &mut rng);
+            arm.set_joint_positions_unchecked(&q);
+            arm.update_transforms();
+            let theirs = arm.end_transform();
+            let their_j = k::jacobian(&arm);
+            let pose = robot.tip_pose_and_jacobian(&q, &mut fused).unwrap();
+            robot.forward_kinematics(&q, &mut frames).unwrap();
+            robot.tip_jacobian(&frames, &mut two_step).unwrap();
+            let their_r = theirs.rotation.to_rotation_matrix();
+            for i in 0..3 {
+                let d = pose.translation.vector[i] - theirs.translation.vector[i];
+                assert!(d.abs() < TOL, "{}: p[{i}] differs by {d}", path.display());
+                for j in 0..3 {
+                    let d = pose.rotation.matrix()[(i, j)] - their_r.matrix()[(i, j)];
+                    assert!(d.abs() < TOL, "{}: R[{i}][{j}] off by {d}", path.display());
+                }
+            }
+            // The same walk gives the same pose, bit for bit.
+            assert_eq!(&pose, frames.tip(), "{}", path.display());
+            for r in 0..6 {
+                for c in 0..robot.dof() {
+                    let d = fused[(r, c)] - their_j[(r, c)];
+                    assert!(d.abs() < TOL, "{}: J[{r}][{c}] off by {d}", path.display());
+                    // z x p - z x o against z x (p - o): rounding only.
+                    let d = fused[(r, c)] - two_step[(r, c)];
+                    assert!(
+                        d.abs() < 1e-14,
+                        "{}: J[{r}][{c}] off by {d}",
+                        path.display()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn fused_tip_pose_and_jacobian_check_sizes() {
+    let robot = Robot::jaco2();
+    let mut jac = robot.jacobian_buffer();
+    let err = robot
+        .tip_pose_and_jacobian(&[0.0; 6], &mut jac)
+        .unwrap_err();
+    assert!(err.to_string().contains("6"), "{err}");
+    let mut small = Matrix6xX::zeros(6);
+    let err = robot
+        .tip_pose_and_jacobian(&[0.0; 7], &mut small)
+        .unwrap_err();
+    assert!(err.to_string().contains("Jacobian"), "{err}");
+}
+
+#[test]
 fn every_link_pose_and_jacobian_agree_with_k() {
     let mut rng = ChaCha8Rng::seed_from_u64(12);
     for (path, _, robot) in robots() {

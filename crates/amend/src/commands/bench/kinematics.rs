@@ -16,9 +16,11 @@ use crate::timing::{Measurement, measure};
 
 /// Time the kinematics and the features on the built-in JACO2.
 ///
-/// 1. Tip pose plus the 6 x 7 tip Jacobian, ours (into reusable buffers) against the `k` crate
-///    (set positions, update transforms, end transform, jacobian), cycling through 256 random
-///    configurations; the median time per configuration and the ratio.
+/// 1. Tip pose plus the 6 x 7 tip Jacobian, ours (`tip_pose_and_jacobian`, into a reusable
+///    buffer) against the `k` crate (set positions, update transforms, end transform,
+///    jacobian), cycling through 256 random configurations; the median time per configuration
+///    and the ratio. Also ours with every link's frame (`forward_kinematics` into `Frames`,
+///    then `tip_jacobian`).
 /// 2. All features of a scene with their gradients over a 41-waypoint trajectory (random
 ///    perturbations of the straight line), for the study-wide scene (4 sub-steps per segment,
 ///    the default, and 1, waypoints only) and the prior-art scene (4).
@@ -43,10 +45,15 @@ const PRIOR_ART: &str = include_str!("../../../../../scenes/prior_art.toml");
 struct Report {
     benchmark: &'static str,
     machine: Machine,
+    /// `tip_pose_and_jacobian`.
     fk_jacobian_ours: Measurement,
+    /// `forward_kinematics` (every link) then `tip_jacobian`.
+    fk_all_frames_jacobian_ours: Measurement,
     fk_jacobian_k: Measurement,
-    /// k median / ours median.
+    /// k median / ours median (`tip_pose_and_jacobian`).
     speedup_over_k: f64,
+    /// k median / ours median (every link's frame, then the tip Jacobian).
+    all_frames_speedup_over_k: f64,
     /// Largest difference between the two tip positions over the configurations, metres.
     max_position_difference: f64,
     features: Vec<FeatureRow>,
@@ -93,6 +100,15 @@ pub fn run(args: Args) -> Result<()> {
     let mut jacobian = robot.jacobian_buffer();
     let mut i = 0;
     let fk_jacobian_ours = measure(budget, || {
+        let q = &configurations[i % configurations.len()];
+        i += 1;
+        let tip = robot
+            .tip_pose_and_jacobian(q, &mut jacobian)
+            .expect("7 values, 7 columns");
+        tip.translation.x + jacobian[(0, 0)]
+    });
+    let mut i = 0;
+    let fk_all_frames_jacobian_ours = measure(budget, || {
         let q = &configurations[i % configurations.len()];
         i += 1;
         robot.forward_kinematics(q, &mut frames).expect("7 values");
@@ -200,7 +216,9 @@ pub fn run(args: Args) -> Result<()> {
         benchmark: "kinematics",
         machine: Machine::this(),
         speedup_over_k: fk_jacobian_k.median_ns / fk_jacobian_ours.median_ns,
+        all_frames_speedup_over_k: fk_jacobian_k.median_ns / fk_all_frames_jacobian_ours.median_ns,
         fk_jacobian_ours,
+        fk_all_frames_jacobian_ours,
         fk_jacobian_k,
         max_position_difference,
         features,
@@ -211,12 +229,14 @@ pub fn run(args: Args) -> Result<()> {
         return crate::commands::print_all(&serde_json::to_string_pretty(&report)?);
     }
     let mut text = format!(
-        "{}\nJACO2, one thread, medians\n\ntip pose + 6x7 Jacobian   ours {:>8.1} ns   k {:>8.1} ns   ours is {:.1}x faster (positions agree to {:.1e} m)\n\n",
+        "{}\nJACO2, one thread, medians\n\ntip pose + 6x7 Jacobian   ours {:>8.1} ns   k {:>8.1} ns   ours is {:.1}x faster (positions agree to {:.1e} m)\n  with every link's frame ours {:>8.1} ns   ours is {:.1}x faster\n\n",
         report.machine.line(),
         report.fk_jacobian_ours.median_ns,
         report.fk_jacobian_k.median_ns,
         report.speedup_over_k,
         report.max_position_difference,
+        report.fk_all_frames_jacobian_ours.median_ns,
+        report.all_frames_speedup_over_k,
     );
     for row in &report.features {
         text.push_str(&format!(
