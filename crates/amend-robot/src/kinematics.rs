@@ -238,10 +238,15 @@ impl Robot {
     /// The tip's world pose at `q` (no buffer needed).
     pub fn tip_pose(&self, q: &[f64]) -> Result<IsometryMatrix3<f64>> {
         self.check_length(q)?;
-        Ok(dispatch!(
+        Ok(self.tip_pose_unchecked(q))
+    }
+
+    #[inline]
+    pub(crate) fn tip_pose_unchecked(&self, q: &[f64]) -> IsometryMatrix3<f64> {
+        dispatch!(
             avx2: self.tip_pose_avx2(q),
             portable: self.tip_pose_lanes::<Portable>(q),
-        ))
+        )
     }
 
     #[cfg(target_arch = "x86_64")]

@@ -61,7 +61,9 @@ pub struct Human {
 /// Settings shared by the scene's features.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FeatureSettings {
-    /// Samples per trajectory segment (1 = waypoints only); the prior art used 4.
+    /// Samples per trajectory segment (1 = waypoints only, the default); the prior art used 4
+    /// with trajectories of a few waypoints. At 21 waypoints and more, more samples change no
+    /// feature by more than the path's own discretisation does (see `docs/ROBOT.md`).
     pub substeps: usize,
     /// The width sigma of the Gaussian in the proximity features, metres.
     pub proximity_sigma: f64,
@@ -72,7 +74,7 @@ pub struct FeatureSettings {
 impl Default for FeatureSettings {
     fn default() -> Self {
         FeatureSettings {
-            substeps: 4,
+            substeps: 1,
             proximity_sigma: 0.1,
             cup_axis: -Vector3::y(),
         }

@@ -9,7 +9,6 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::kinematics::Frames;
 use crate::robot::Robot;
 
 /// Tip samples of one trajectory; a reusable buffer.
@@ -22,7 +21,6 @@ pub struct TipSamples {
     rotations: Vec<Matrix3<f64>>,
     jacobians: Vec<f64>,
     with_jacobians: bool,
-    frames: Frames,
     q: Vec<f64>,
 }
 
@@ -36,7 +34,6 @@ impl TipSamples {
             rotations: Vec::new(),
             jacobians: Vec::new(),
             with_jacobians: false,
-            frames: robot.frames(),
             q: vec![0.0; robot.dof()],
         }
     }
@@ -56,25 +53,27 @@ impl TipSamples {
         }
         for k in 0..count {
             let (t, alpha) = self.segment(k);
-            let (a, b) = (
-                &waypoints[t * dof..(t + 1) * dof],
-                &waypoints[(t + 1) * dof..(t + 2) * dof],
-            );
-            if alpha == 0.0 {
-                self.q.copy_from_slice(a);
+            let q = if alpha == 0.0 {
+                &waypoints[t * dof..(t + 1) * dof]
             } else {
+                let (a, b) = (
+                    &waypoints[t * dof..(t + 1) * dof],
+                    &waypoints[(t + 1) * dof..(t + 2) * dof],
+                );
                 for ((q, a), b) in self.q.iter_mut().zip(a).zip(b) {
                     *q = a + alpha * (b - a);
                 }
-            }
-            robot.fk_unchecked(&self.q, &mut self.frames);
-            let tip = self.frames.tip();
+                &self.q
+            };
+            // Only the tip: the other links' frames are not needed.
+            let tip = if with_jacobians {
+                let out = &mut self.jacobians[k * 6 * dof..(k + 1) * 6 * dof];
+                robot.tip_pose_and_jacobian_unchecked(q, out)
+            } else {
+                robot.tip_pose_unchecked(q)
+            };
             self.positions[k] = tip.translation.vector;
             self.rotations[k] = *tip.rotation.matrix();
-            if with_jacobians {
-                let out = &mut self.jacobians[k * 6 * dof..(k + 1) * 6 * dof];
-                robot.jacobian_unchecked(&self.frames, dof, &self.positions[k], out);
-            }
         }
     }
 
@@ -143,9 +142,11 @@ impl TipSamples {
         if let Some(g) = grad.as_deref_mut() {
             g.fill(0.0);
         }
+        let count = self.len();
+        let h = 1.0 / ((self.n - 1) * self.substeps) as f64;
         let mut total = 0.0;
-        for k in 0..self.len() {
-            let w = self.weight(k);
+        for k in 0..count {
+            let w = if k == 0 || k + 1 == count { 0.5 * h } else { h };
             let (value, dp, da) = f(&self.positions[k], &self.rotations[k]);
             total += w * value;
             let Some(g) = grad.as_deref_mut() else {
@@ -156,15 +157,25 @@ impl TipSamples {
             }
             let (t, alpha) = self.segment(k);
             let jac = &self.jacobians[k * 6 * dof..(k + 1) * 6 * dof];
-            let (lo, hi) = g[t * dof..(t + 2) * dof].split_at_mut(dof);
-            for (j, col) in jac.chunks_exact(6).enumerate() {
+            // d(value)/dq at the sample, spread over the segment's two ends.
+            let per_joint = jac.chunks_exact(6).map(|col| {
                 let mut d = col[0] * dp.x + col[1] * dp.y + col[2] * dp.z;
                 if ANGULAR {
                     d += col[3] * da.x + col[4] * da.y + col[5] * da.z;
                 }
-                let d = w * d;
-                lo[j] += (1.0 - alpha) * d;
-                hi[j] += alpha * d;
+                w * d
+            });
+            let (lo, hi) = g[t * dof..(t + 2) * dof].split_at_mut(dof);
+            // At a waypoint (alpha 0, or 1 at the last) the other end's share is zero.
+            if alpha == 0.0 {
+                lo.iter_mut().zip(per_joint).for_each(|(g, d)| *g += d);
+            } else if alpha == 1.0 {
+                hi.iter_mut().zip(per_joint).for_each(|(g, d)| *g += d);
+            } else {
+                for ((lo, hi), d) in lo.iter_mut().zip(hi.iter_mut()).zip(per_joint) {
+                    *lo += (1.0 - alpha) * d;
+                    *hi += alpha * d;
+                }
             }
         }
         total

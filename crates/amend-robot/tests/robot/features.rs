@@ -8,14 +8,24 @@
 use std::sync::Arc;
 
 use amend_core::Trajectory;
-use amend_robot::{FeatureSet, Robot, Scene};
+use amend_robot::{FeatureSet, FeatureSettings, Robot, Scene};
 use proptest::prelude::*;
 
 use crate::scenes::scene_path;
 
 fn prior_art() -> (Arc<Robot>, Scene, FeatureSet) {
+    prior_art_with(1)
+}
+
+/// The prior-art scene (every feature) sampled with `substeps` samples per segment.
+fn prior_art_with(substeps: usize) -> (Arc<Robot>, Scene, FeatureSet) {
     let robot = Arc::new(Robot::jaco2());
     let scene = Scene::from_file(scene_path("prior_art.toml"), &robot).unwrap();
+    let settings = FeatureSettings {
+        substeps,
+        ..scene.feature_settings().clone()
+    };
+    let scene = scene.with_feature_settings(settings).unwrap();
     let features = FeatureSet::from_scene(robot.clone(), &scene);
     (robot, scene, features)
 }
@@ -48,9 +58,10 @@ proptest! {
     #[test]
     fn every_gradient_matches_central_differences(
         n in 3usize..7,
+        substeps in prop::sample::select(vec![1usize, 3]),
         noise in prop::collection::vec(-0.4f64..0.4, 7 * 7),
     ) {
-        let (robot, scene, features) = prior_art();
+        let (robot, scene, features) = prior_art_with(substeps);
         let dof = robot.dof();
         let line = Trajectory::straight_line(scene.start(), scene.goal(), n).unwrap();
         let mut xi = line.as_flat().to_vec();
@@ -150,27 +161,95 @@ fn a_trajectory_at_rest_integrates_the_pointwise_formulas() {
     assert!((phi[7] - (-d2 / (2.0 * 0.1f64.powi(2))).exp()).abs() < 1e-12);
 }
 
+/// A smooth path from start to goal: the straight line plus a bump and a wiggle on every
+/// joint, `amp` radians at most, sampled at `n` waypoints.
+fn smooth_path(scene: &Scene, n: usize, amp: f64) -> Trajectory {
+    use std::f64::consts::PI;
+    let rows = (0..n)
+        .map(|t| {
+            let s = t as f64 / (n - 1) as f64;
+            let line = scene.start().iter().zip(scene.goal());
+            line.enumerate()
+                .map(|(j, (a, b))| {
+                    let j = j as f64;
+                    a + s * (b - a)
+                        + amp * ((j + 1.0) * 0.37).sin() * (PI * s).sin()
+                        + 0.5 * amp * (j * 1.3).cos() * (3.0 * PI * s).sin()
+                })
+                .collect()
+        })
+        .collect();
+    Trajectory::new(rows).unwrap()
+}
+
+/// The largest |phi_a - phi_b| / scale over the sampled features of `scene` (all but
+/// efficiency, whose value on a curved path is the discretised path's own energy) and the
+/// smooth paths.
+fn largest_difference(
+    scene: &Scene,
+    (n_a, m_a): (usize, usize),
+    (n_b, m_b): (usize, usize),
+) -> (f64, String) {
+    let robot = Arc::new(Robot::jaco2());
+    let set = |substeps| {
+        let settings = FeatureSettings {
+            substeps,
+            ..scene.feature_settings().clone()
+        };
+        FeatureSet::from_scene(
+            robot.clone(),
+            &scene.clone().with_feature_settings(settings).unwrap(),
+        )
+    };
+    let (a, b) = (set(m_a), set(m_b));
+    let mut worst = (0.0, String::new());
+    for amp in [0.0, 0.3, 0.6] {
+        let pa = a.evaluate(&smooth_path(scene, n_a, amp)).unwrap();
+        let pb = b.evaluate(&smooth_path(scene, n_b, amp)).unwrap();
+        for (f, scale) in a.scales().iter().enumerate().skip(1) {
+            let d = (pa[f] - pb[f]).abs() / scale;
+            if d > worst.0 {
+                worst = (d, format!("{} at amplitude {amp}", a.names()[f]));
+            }
+        }
+    }
+    worst
+}
+
+/// Values approximate an integral over the path: they hardly change with the number of
+/// waypoints, and sub-steps between waypoints add less than the path's own discretisation.
+/// Measured maxima (|difference| / scale, three scenes, three paths) are in docs/ROBOT.md.
 #[test]
 fn values_do_not_depend_on_the_number_of_waypoints() {
-    let (_, scene, features) = prior_art();
-    let values = |n: usize| {
-        features
-            .evaluate(&Trajectory::straight_line(scene.start(), scene.goal(), n).unwrap())
-            .unwrap()
-    };
-    let (coarse, fine) = (values(21), values(81));
-    for (name, (a, b)) in features.names().iter().zip(coarse.iter().zip(&fine)) {
-        assert!(
-            (a - b).abs() < 2e-3 * (1.0 + b.abs()),
-            "{name}: {a} at n = 21, {b} at n = 81"
-        );
+    let robot = Robot::jaco2();
+    for file in ["study_wide.toml", "study_conflict.toml", "prior_art.toml"] {
+        let scene = Scene::from_file(scene_path(file), &robot).unwrap();
+        for (a, b, tolerance) in [
+            // The default, one sample per segment, at 21 and 41 against 81 waypoints.
+            ((21, 1), (81, 1), 2e-3),
+            ((41, 1), (81, 1), 5e-4),
+            // Four sub-steps (the prior art's) against one, at the same waypoints.
+            ((21, 4), (21, 1), 2e-3),
+            ((41, 4), (41, 1), 5e-4),
+        ] {
+            let (d, what) = largest_difference(&scene, a, b);
+            eprintln!("{file}: (n, m) = {a:?} vs {b:?}: {d:.1e} of the scale ({what})");
+            assert!(
+                d < tolerance,
+                "{file}: {a:?} vs {b:?} differ by {d} of the scale ({what})"
+            );
+        }
     }
     // Efficiency of a straight line is exactly its squared length at any n.
+    let (_, scene, features) = prior_art();
     let straight: f64 = scene
         .start()
         .iter()
         .zip(scene.goal())
         .map(|(a, b)| (a - b).powi(2))
         .sum();
-    assert!((coarse[0] - straight).abs() < 1e-12 && (fine[0] - straight).abs() < 1e-12);
+    for n in [21, 81] {
+        let xi = Trajectory::straight_line(scene.start(), scene.goal(), n).unwrap();
+        assert!((features.evaluate(&xi).unwrap()[0] - straight).abs() < 1e-12);
+    }
 }

@@ -100,7 +100,7 @@ fn defaults_and_the_programmatic_form() {
     let scene = Scene::from_toml_str(MINIMAL, &robot).unwrap();
     assert_eq!(scene.name(), "scene text");
     assert!(scene.laptop().is_none() && scene.human().is_none());
-    assert_eq!(scene.feature_settings().substeps, 4);
+    assert_eq!(scene.feature_settings().substeps, 1);
     assert_eq!(scene.feature_settings().cup_axis, -Vector3::y());
     assert_eq!(scene.obstacles().len(), 1);
     let table = AxisBox::new([-0.45, 0.0, -0.05], [0.6, 0.85, 0.05], "table").unwrap();

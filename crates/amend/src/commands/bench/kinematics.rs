@@ -22,8 +22,9 @@ use crate::timing::{Measurement, measure};
 ///    and the ratio. Also ours with every link's frame (`forward_kinematics` into `Frames`,
 ///    then `tip_jacobian`).
 /// 2. All features of a scene with their gradients over a 41-waypoint trajectory (random
-///    perturbations of the straight line), for the study-wide scene (4 sub-steps per segment,
-///    the default, and 1, waypoints only) and the prior-art scene (4).
+///    perturbations of the straight line), for the study-wide and the prior-art scenes with
+///    their own settings (1 sample per segment, the default), then with 4 sub-steps per
+///    segment (the prior art's).
 /// 3. Collision distances of all capsules to the prior-art scene's solid boxes, with gradients.
 ///
 /// Single-threaded. Takes about 10 seconds.
@@ -153,18 +154,22 @@ pub fn run(args: Args) -> Result<()> {
 
     let mut features = Vec::new();
     let mut collision = None;
+    // None: the scene's own settings (the target's case); Some(m): m sub-steps per segment.
     let runs = [
-        ("study-wide", STUDY_WIDE, 4),
-        ("study-wide", STUDY_WIDE, 1),
-        ("prior-art", PRIOR_ART, 4),
+        ("study-wide", STUDY_WIDE, None),
+        ("prior-art", PRIOR_ART, None),
+        ("study-wide", STUDY_WIDE, Some(4)),
+        ("prior-art", PRIOR_ART, Some(4)),
     ];
     for (name, text, substeps) in runs {
-        let scene = Scene::from_toml_str(text, &robot)?;
-        let settings = amend_robot::FeatureSettings {
-            substeps,
-            ..scene.feature_settings().clone()
-        };
-        let scene = scene.with_feature_settings(settings)?;
+        let mut scene = Scene::from_toml_str(text, &robot)?;
+        if let Some(substeps) = substeps {
+            let settings = amend_robot::FeatureSettings {
+                substeps,
+                ..scene.feature_settings().clone()
+            };
+            scene = scene.with_feature_settings(settings)?;
+        }
         let set = FeatureSet::from_scene(robot.clone(), &scene);
         let n = 41;
         let line = Trajectory::straight_line(scene.start(), scene.goal(), n)?;
@@ -193,7 +198,7 @@ pub fn run(args: Args) -> Result<()> {
             values_and_gradients,
             values_only,
         });
-        if name == "prior-art" {
+        if name == "prior-art" && collision.is_none() {
             let model = scene.collision_model();
             let mut contacts = Contacts::new(&robot);
             let q = line.waypoint(n / 2).to_vec();
@@ -240,7 +245,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     for row in &report.features {
         text.push_str(&format!(
-            "features, {:<10} {} features, n = {}, {} substeps: values + gradients {:>7.2} us, values only {:>7.2} us\n",
+            "features, {:<10} {} features, n = {}, {} sample(s) per segment: values + gradients {:>7.2} us, values only {:>7.2} us\n",
             row.scene,
             row.features,
             row.waypoints,
