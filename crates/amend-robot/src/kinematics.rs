@@ -84,6 +84,18 @@ impl TrajectoryFrames {
     }
 }
 
+fn check_size(what: &'static str, len: usize, expected: usize) -> Result<()> {
+    if len == expected {
+        Ok(())
+    } else {
+        Err(RobotError::BufferSize {
+            what,
+            len,
+            expected,
+        })
+    }
+}
+
 /// The isometry of rotation columns `r` and position `p`.
 #[inline(always)]
 fn isometry<L: Lanes>(r: &[L; 3], p: L) -> IsometryMatrix3<f64> {
@@ -188,27 +200,12 @@ impl Robot {
     }
 
     fn check_jacobian(&self, jacobian: &Matrix6xX<f64>) -> Result<()> {
-        if jacobian.ncols() == self.dof() {
-            Ok(())
-        } else {
-            Err(RobotError::BufferSize {
-                what: "the Jacobian buffer (columns)",
-                len: jacobian.ncols(),
-                expected: self.dof(),
-            })
-        }
+        let what = "the Jacobian buffer (columns)";
+        check_size(what, jacobian.ncols(), self.dof())
     }
 
     fn check_frames(&self, frames: &Frames) -> Result<()> {
-        if frames.dof() == self.dof() {
-            Ok(())
-        } else {
-            Err(RobotError::BufferSize {
-                what: "the Frames buffer (joint axes)",
-                len: frames.dof(),
-                expected: self.dof(),
-            })
-        }
+        check_size("the Frames buffer (joint axes)", frames.dof(), self.dof())
     }
 
     #[inline]

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use amend_robot::{Robot, TrajectoryFrames};
+use amend_robot::{IsometryMatrix3, Robot, TrajectoryFrames};
 use nalgebra::{Matrix6xX, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -35,6 +35,23 @@ fn k_chain(path: &Path, link: &str) -> k::SerialChain<f64> {
     k::SerialChain::from_end(&end)
 }
 
+/// Asserts that our pose and k's agree to `TOL` in every entry.
+fn assert_same_pose(path: &Path, ours: &IsometryMatrix3<f64>, theirs: &nalgebra::Isometry3<f64>) {
+    let their_r = theirs.rotation.to_rotation_matrix();
+    for i in 0..3 {
+        let d = ours.translation.vector[i] - theirs.translation.vector[i];
+        assert!(d.abs() < TOL, "{}: p[{i}] differs by {d}", path.display());
+        for j in 0..3 {
+            let d = ours.rotation.matrix()[(i, j)] - their_r.matrix()[(i, j)];
+            assert!(
+                d.abs() < TOL,
+                "{}: R[{i}][{j}] differs by {d}",
+                path.display()
+            );
+        }
+    }
+}
+
 #[test]
 fn is_send_and_sync() {
     fn check<T: Send + Sync>() {}
@@ -57,19 +74,7 @@ fn tip_pose_and_jacobian_agree_with_k() {
             robot.forward_kinematics(&q, &mut frames).unwrap();
             robot.tip_jacobian(&frames, &mut jac).unwrap();
             let ours = frames.tip();
-            let their_r = theirs.rotation.to_rotation_matrix();
-            for i in 0..3 {
-                let d = ours.translation.vector[i] - theirs.translation.vector[i];
-                assert!(d.abs() < TOL, "{}: p[{i}] differs by {d}", path.display());
-                for j in 0..3 {
-                    let d = ours.rotation.matrix()[(i, j)] - their_r.matrix()[(i, j)];
-                    assert!(
-                        d.abs() < TOL,
-                        "{}: R[{i}][{j}] differs by {d}",
-                        path.display()
-                    );
-                }
-            }
+            assert_same_pose(&path, ours, &theirs);
             let their_j = k::jacobian(&arm);
             for r in 0..6 {
                 for c in 0..robot.dof() {
@@ -105,15 +110,7 @@ fn fused_tip_pose_and_jacobian_agree_with_k_and_the_two_step_path() {
             let pose = robot.tip_pose_and_jacobian(&q, &mut fused).unwrap();
             robot.forward_kinematics(&q, &mut frames).unwrap();
             robot.tip_jacobian(&frames, &mut two_step).unwrap();
-            let their_r = theirs.rotation.to_rotation_matrix();
-            for i in 0..3 {
-                let d = pose.translation.vector[i] - theirs.translation.vector[i];
-                assert!(d.abs() < TOL, "{}: p[{i}] differs by {d}", path.display());
-                for j in 0..3 {
-                    let d = pose.rotation.matrix()[(i, j)] - their_r.matrix()[(i, j)];
-                    assert!(d.abs() < TOL, "{}: R[{i}][{j}] off by {d}", path.display());
-                }
-            }
+            assert_same_pose(&path, &pose, &theirs);
             // The same walk gives the same pose, bit for bit.
             assert_eq!(&pose, frames.tip(), "{}", path.display());
             for r in 0..6 {
