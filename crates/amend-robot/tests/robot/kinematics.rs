@@ -36,7 +36,7 @@ fn k_chain(path: &Path, link: &str) -> k::SerialChain<f64> {
 }
 
 /// Asserts that our pose and k's agree to `TOL` in every entry.
-fn assert_same_pose(path: &Path, ours: &IsometryMatrix3<f64>, theirs: &nalgebra::Isometry3<f64>) {
+fn assert_same_pose(path: &Path, ours: &IsometryMatrix3<f64>, theirs: &k::Isometry3<f64>) {
     let their_r = theirs.rotation.to_rotation_matrix();
     for i in 0..3 {
         let d = ours.translation.vector[i] - theirs.translation.vector[i];
