@@ -1,0 +1,209 @@
+//! `amend plan` and `amend sim` as a user meets them: a plan that converges, and a clear error
+//! with nothing on stdout for every bad input.
+
+use std::path::PathBuf;
+
+use assert_cmd::Command;
+
+fn amend() -> Command {
+    Command::cargo_bin("amend").unwrap()
+}
+
+fn repo(path: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(path)
+        .display()
+        .to_string()
+}
+
+/// Runs `amend ARGS`; asserts failure, empty stdout, and every needle on stderr.
+fn refused(args: &[&str], needles: &[&str]) {
+    let out = amend().args(args).output().unwrap();
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(!out.status.success(), "expected failure: {args:?}");
+    assert!(
+        out.stdout.is_empty(),
+        "partial output: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    for needle in needles {
+        assert!(stderr.contains(needle), "stderr lacks {needle:?}: {stderr}");
+    }
+}
+
+#[test]
+fn plans_the_study_task_and_writes_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_file = dir.path().join("xi.json");
+    let out = amend()
+        .args([
+            "plan",
+            "--scene",
+            &repo("scenes/study_wide.toml"),
+            "--weights",
+            "table=8,over_table=4,laptop=20",
+            "--waypoints",
+            "15",
+            "--json",
+        ])
+        .args(["--out", out_file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["status"]["status"], "converged");
+    assert_eq!(
+        report["trajectory"]["waypoints"].as_array().unwrap().len(),
+        15
+    );
+    assert!(report["cost"]["total"].as_f64().unwrap() > 0.0);
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out_file).unwrap()).unwrap();
+    assert_eq!(written, report["trajectory"]);
+
+    // The written trajectory warm-starts the next plan, which is no worse.
+    let again = amend()
+        .args([
+            "plan",
+            "--scene",
+            &repo("scenes/study_wide.toml"),
+            "--weights",
+            "table=8,over_table=4,laptop=20",
+            "--json",
+        ])
+        .args(["--init", out_file.to_str().unwrap(), "--restarts", "0"])
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    let again: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    assert!(
+        again["cost"]["total"].as_f64().unwrap()
+            <= report["cost"]["total"].as_f64().unwrap() + 1e-9
+    );
+}
+
+#[test]
+fn plan_refuses_bad_input() {
+    let scene = repo("scenes/study_wide.toml");
+    refused(
+        &["plan", "--scene", &scene, "--weights", "tabel=1"],
+        &["tabel", "table"],
+    );
+    refused(
+        &["plan", "--scene", &scene, "--weights", "table=nan"],
+        &["weight of table is NaN", "finite"],
+    );
+    refused(
+        &["plan", "--scene", &scene, "--weights", "table=inf"],
+        &["weight of table is inf"],
+    );
+    refused(
+        &["plan", "--scene", &scene, "--weights", "table"],
+        &["'table' is not of the form name=value"],
+    );
+    refused(
+        &["plan", "--scene", &scene, "--weights", "table=high"],
+        &["'high', expected a number"],
+    );
+    refused(
+        &["plan", "--scene", &scene, "--waypoints", "2"],
+        &["at least 3 waypoints", "got 2"],
+    );
+    refused(
+        &["plan", "--scene", &scene, "--weights", "efficiency=-3"],
+        &["efficiency weight -3", "expected a total > 0"],
+    );
+    refused(
+        &["plan", "--scene", "/no/such/scene.toml"],
+        &["/no/such/scene.toml"],
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(&scene).unwrap();
+    // A start sunk into the table, as joint angles: the arm folded down.
+    let start = base.find("[start]").unwrap();
+    let goal = base.find("[goal]").unwrap();
+    let low = format!(
+        "{}[start]\nq = [5.62, 4.4, -0.24, 1.08, -3.13, 3.77, 3.16]\n\n{}",
+        &base[..start],
+        &base[goal..]
+    );
+    let path = dir.path().join("low.toml");
+    std::fs::write(&path, low).unwrap();
+    refused(
+        &["plan", "--scene", path.to_str().unwrap()],
+        &["start is not admissible", "table"],
+    );
+    // A start outside joint 2's limits.
+    let wild = format!(
+        "{}[start]\nq = [5.62, 0.2, -0.24, 1.08, -3.13, 3.77, 3.16]\n\n{}",
+        &base[..start],
+        &base[goal..]
+    );
+    std::fs::write(&path, wild).unwrap();
+    refused(
+        &["plan", "--scene", path.to_str().unwrap()],
+        &["j2s7s300_joint_2", "0.2"],
+    );
+    // A goal pose out of reach.
+    let far = format!("{}[goal]\nposition = [-2.0, 0.0, 0.5]\n", &base[..goal]);
+    std::fs::write(&path, far).unwrap();
+    refused(
+        &["plan", "--scene", path.to_str().unwrap()],
+        &["goal", "tip pose [-2.0, 0.0, 0.5]"],
+    );
+}
+
+#[test]
+fn sim_refuses_bad_input() {
+    refused(
+        &["sim", "--profile", "huge"],
+        &["unknown profile 'huge'", "paper, quick"],
+    );
+    refused(
+        &["sim", "--profile", "quick", "--shard", "3/2"],
+        &["shard '3/2'", "1 <= I <= N"],
+    );
+    refused(
+        &["sim", "--profile", "quick", "--shard", "two"],
+        &["not of the form I/N"],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("bad.toml");
+    std::fs::write(&config, "norms = [\"taxicab\"]\n").unwrap();
+    refused(
+        &["sim", "--config", config.to_str().unwrap()],
+        &["bad.toml", "norms is 'taxicab'"],
+    );
+    std::fs::write(&config, "users = [\"lazy\"]\n").unwrap();
+    refused(
+        &["sim", "--config", config.to_str().unwrap()],
+        &["bad.toml", "lazy"],
+    );
+    std::fs::write(&config, "environments = 0\n").unwrap();
+    refused(
+        &["sim", "--config", config.to_str().unwrap()],
+        &["environments is 0", "positive"],
+    );
+    std::fs::write(&config, "types = []\n").unwrap();
+    refused(
+        &["sim", "--config", config.to_str().unwrap()],
+        &["types is []"],
+    );
+    refused(
+        &[
+            "sim",
+            "merge",
+            "--out",
+            dir.path().join("m").to_str().unwrap(),
+            dir.path().to_str().unwrap(),
+        ],
+        &["not a results directory"],
+    );
+    refused(&["figures", dir.path().to_str().unwrap()], &["results.csv"]);
+}
