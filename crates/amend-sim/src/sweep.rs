@@ -2,7 +2,6 @@
 //! environment x norm x user, in parallel, with results appended as runs finish.
 
 use std::collections::BTreeMap;
-use std::sync::Mutex;
 use std::time::Instant;
 
 use amend_core::{InnerProduct, Norm};
@@ -16,7 +15,7 @@ use crate::error::SimError;
 use crate::results::{ResultRow, UnitKey};
 use crate::runner::{IterationRecord, Learning, Reference, Silent, run};
 use crate::seeds::derive;
-use crate::task::Task;
+use crate::task::{PlanClock, Task, Timed};
 use crate::user::{SimulatedUser, UserModel};
 
 /// Where tasks come from: random environments and the study scenes.
@@ -72,6 +71,8 @@ pub struct Propagation {
 /// One tuning score: a norm and beta, and the mean normalised cost they reached.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Score {
+    /// "sim" (the random tuning environments) or "study" (the study scenes).
+    pub experiment: String,
     /// The norm.
     pub norm: String,
     /// The learning rate.
@@ -97,8 +98,10 @@ impl Progress for Quiet {}
 /// The outcome of tuning: the chosen beta per norm and every score behind it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Tuning {
-    /// Norm label -> chosen beta.
+    /// Norm label -> chosen beta, for the random environments.
     pub chosen: BTreeMap<String, f64>,
+    /// Norm label -> chosen beta, for the study scenes.
+    pub study: BTreeMap<String, f64>,
     /// Every (norm, beta) tried.
     pub scores: Vec<Score>,
 }
@@ -108,10 +111,33 @@ pub struct Tuning {
 pub struct Stats {
     /// Learning runs done.
     pub runs: usize,
-    /// Plans made (optimal trajectories included).
+    /// Plans made (optimal trajectories included; a plan from several seeds counts once).
     pub plans: usize,
     /// Wall-clock time of the phase.
     pub seconds: f64,
+    /// Time spent planning, summed over threads.
+    pub planning_seconds: f64,
+    /// Time spent in environments (setting them up and running), summed over threads.
+    pub busy_seconds: f64,
+}
+
+/// Sums time spent in environments across threads.
+#[derive(Default)]
+struct BusyClock(std::sync::atomic::AtomicU64);
+
+impl BusyClock {
+    fn time<R>(&self, f: impl FnOnce() -> R) -> R {
+        let start = Instant::now();
+        let out = f();
+        self.0.fetch_add(
+            start.elapsed().as_nanos() as u64,
+            std::sync::atomic::Ordering::Relaxed,
+        );
+        out
+    }
+    fn seconds(&self) -> f64 {
+        self.0.load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-9
+    }
 }
 
 /// An environment to set up and the runs to do in it.
@@ -229,8 +255,83 @@ fn rows_of(key: &UnitKey, beta: f64, records: &[IterationRecord]) -> Vec<ResultR
         .collect()
 }
 
+/// Every (norm, beta) of the grid on one environment: the mean normalised cost over
+/// iterations 1..=N.
+#[allow(clippy::too_many_arguments)]
+fn grid_scores<T: Task + ?Sized>(
+    experiment: &str,
+    task: &T,
+    reference: &Reference,
+    norms: &[Norm],
+    betas: &[f64],
+    user: SimulatedUser,
+    iterations: usize,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Result<Vec<Score>, SimError> {
+    let mut scores = Vec::new();
+    for norm in norms {
+        for &beta in betas {
+            let learning = Learning {
+                norm: norm.clone(),
+                beta,
+                user,
+                iterations,
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, "noise", &[]));
+            let records = run(task, reference, &learning, &mut rng, &mut Silent)?;
+            let score =
+                records[1..].iter().map(|r| r.normalized_cost).sum::<f64>() / iterations as f64;
+            scores.push(Score {
+                experiment: experiment.into(),
+                norm: norm.label(),
+                beta,
+                score,
+            });
+            progress.advance();
+        }
+    }
+    Ok(scores)
+}
+
+/// Averages scores over environments and picks, per norm, the beta with the lowest mean.
+fn choose(per_env: Vec<Vec<Score>>, norms: &[Norm]) -> (BTreeMap<String, f64>, Vec<Score>) {
+    let mut sums: BTreeMap<(String, String, u64), (f64, usize)> = BTreeMap::new();
+    for s in per_env.into_iter().flatten() {
+        let entry = sums
+            .entry((s.experiment, s.norm, s.beta.to_bits()))
+            .or_insert((0.0, 0));
+        entry.0 += s.score;
+        entry.1 += 1;
+    }
+    let scores: Vec<Score> = sums
+        .into_iter()
+        .map(|((experiment, norm, bits), (sum, count))| Score {
+            experiment,
+            norm,
+            beta: f64::from_bits(bits),
+            score: sum / count as f64,
+        })
+        .collect();
+    let mut chosen = BTreeMap::new();
+    for norm in norms {
+        let label = norm.label();
+        if let Some(best) = scores
+            .iter()
+            .filter(|s| s.norm == label)
+            .min_by(|a, b| a.score.total_cmp(&b.score).then(a.beta.total_cmp(&b.beta)))
+        {
+            chosen.insert(label, best.beta);
+        }
+    }
+    (chosen, scores)
+}
+
 /// Tunes beta per norm: every grid value on the tuning environments (seeds disjoint from the
 /// evaluation's), keeping the one with the lowest mean normalised cost over iterations 1..=N.
+/// The study scenes' features have other units than the proximity features, so the study's
+/// norms are tuned apart, on the study scenes themselves with a noise-free `largest`
+/// participant: a pilot, as a study's designers would run before inviting anyone.
 pub fn tune<W: World>(
     world: &W,
     config: &ExperimentConfig,
@@ -251,81 +352,95 @@ pub fn tune<W: World>(
             }
         }
     }
+    let study = if config.study.enabled {
+        world.study()?
+    } else {
+        Vec::new()
+    };
+    let study_norms: Vec<Norm> = config
+        .study
+        .norms
+        .iter()
+        .map(|s| Ok(s.parse()?))
+        .collect::<Result<_, SimError>>()?;
+    let total = (environments.len() * norms.len() + study.len() * study_norms.len()) * betas.len();
+    progress.begin("tuning beta", total);
     let user = SimulatedUser {
         model: config.users[0],
         noise: config.noise,
     };
-    let total = environments.len() * norms.len() * betas.len();
-    progress.begin("tuning beta", total);
-    let per_env: Vec<Result<(Vec<Score>, usize), SimError>> = environments
+    let plans = PlanClock::default();
+    let busy = BusyClock::default();
+    let sim: Vec<Vec<Score>> = environments
         .par_iter()
         .map(|&(k, m, seed)| {
-            let (task, truth) = world.random(k, m, seed)?;
-            let reference = Reference::new(&task, &truth);
-            let mut plans = 1 + config.planner.restarts;
-            let mut scores = Vec::new();
-            for norm in &norms {
-                for &beta in &betas {
-                    let learning = Learning {
-                        norm: norm.clone(),
-                        beta,
-                        user,
-                        iterations: config.iterations,
-                    };
-                    let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, "noise", &[]));
-                    let records = run(&task, &reference, &learning, &mut rng, &mut Silent)?;
-                    plans += records.len();
-                    let score = records[1..].iter().map(|r| r.normalized_cost).sum::<f64>()
-                        / config.iterations as f64;
-                    scores.push(Score {
-                        norm: norm.label(),
-                        beta,
-                        score,
-                    });
-                    progress.advance();
-                }
-            }
-            Ok((scores, plans))
+            busy.time(|| {
+                let (task, truth) = world.random(k, m, seed)?;
+                let task = Timed {
+                    task: &task,
+                    clock: &plans,
+                };
+                let reference = Reference::new(&task, &truth);
+                grid_scores(
+                    "sim",
+                    &task,
+                    &reference,
+                    &norms,
+                    &betas,
+                    user,
+                    config.iterations,
+                    seed,
+                    progress,
+                )
+            })
         })
-        .collect();
+        .collect::<Result<_, SimError>>()?;
+    let pilot = SimulatedUser {
+        model: UserModel::Largest,
+        noise: 0.0,
+    };
+    let studied: Vec<Vec<Score>> = study
+        .par_iter()
+        .map(|scene| {
+            busy.time(|| {
+                let task = Timed {
+                    task: &scene.task,
+                    clock: &plans,
+                };
+                let reference = Reference::new(&task, &scene.truth);
+                grid_scores(
+                    "study",
+                    &task,
+                    &reference,
+                    &study_norms,
+                    &betas,
+                    pilot,
+                    config.study.iterations,
+                    config.seed,
+                    progress,
+                )
+            })
+        })
+        .collect::<Result<_, SimError>>()?;
     progress.end();
-    let mut sums: BTreeMap<(String, u64), (f64, usize)> = BTreeMap::new();
-    let mut plans = 0;
-    for result in per_env {
-        let (scores, p) = result?;
-        plans += p;
-        for s in scores {
-            let entry = sums.entry((s.norm, s.beta.to_bits())).or_insert((0.0, 0));
-            entry.0 += s.score;
-            entry.1 += 1;
-        }
-    }
-    let mut scores: Vec<Score> = sums
-        .into_iter()
-        .map(|((norm, bits), (sum, count))| Score {
-            norm,
-            beta: f64::from_bits(bits),
-            score: sum / count as f64,
-        })
-        .collect();
-    scores.sort_by(|a, b| a.norm.cmp(&b.norm).then(a.beta.total_cmp(&b.beta)));
-    let mut chosen: BTreeMap<String, f64> = BTreeMap::new();
-    for norm in &norms {
-        let label = norm.label();
-        let best = scores
-            .iter()
-            .filter(|s| s.norm == label)
-            .min_by(|a, b| a.score.total_cmp(&b.score).then(a.beta.total_cmp(&b.beta)))
-            .map(|s| s.beta)
-            .expect("every norm was scored");
-        chosen.insert(label, best);
-    }
+    let (chosen, mut scores) = choose(sim, &norms);
+    let (study_chosen, study_scores) = choose(studied, &study_norms);
+    scores.extend(study_scores);
     let stats = Stats {
         runs: total,
-        plans,
+        plans: plans.plans(),
         seconds: clock.elapsed().as_secs_f64(),
+        planning_seconds: plans.seconds(),
+        busy_seconds: busy.seconds(),
     };
-    Ok((Tuning { chosen, scores }, stats))
+    Ok((
+        Tuning {
+            chosen,
+            study: study_chosen,
+            scores,
+        },
+        stats,
+    ))
 }
 
 /// Runs `jobs` (skipping runs in `done`), handing each finished run's rows to `sink`.
@@ -345,9 +460,21 @@ pub fn evaluate<W: World>(
         Vec::new()
     };
     let scene_names: Vec<String> = study.iter().map(|s| s.name.clone()).collect();
+    let plans = PlanClock::default();
+    let busy = BusyClock::default();
     let study_references: Vec<Reference> = study
         .iter()
-        .map(|s| Reference::new(&s.task, &s.truth))
+        .map(|s| {
+            busy.time(|| {
+                Reference::new(
+                    &Timed {
+                        task: &s.task,
+                        clock: &plans,
+                    },
+                    &s.truth,
+                )
+            })
+        })
         .collect();
     let todo: Vec<(&Job, Vec<usize>)> = jobs
         .iter()
@@ -362,55 +489,72 @@ pub fn evaluate<W: World>(
         .collect();
     let total: usize = todo.iter().map(|(_, p)| p.len()).sum();
     progress.begin("learning runs", total);
-    let plans = Mutex::new(0usize);
     let outcome: Result<(), SimError> = todo.par_iter().try_for_each(|(job, pending)| {
-        let keys = job_units(job, &scene_names);
-        let run_pending = |task: &W::Task, reference: &Reference, noise: f64, iterations: usize| {
-            for &r in pending {
-                let (norm_label, model) = &job.runs[r];
-                let norm: Norm = norm_label.parse()?;
-                let beta = *tuning.chosen.get(&norm.label()).ok_or_else(|| {
+        busy.time(|| {
+            let keys = job_units(job, &scene_names);
+            let run_pending =
+                |task: &W::Task, reference: &Reference, noise: f64, iterations: usize| {
+                    let task = Timed {
+                        task,
+                        clock: &plans,
+                    };
+                    for &r in pending {
+                        let (norm_label, model) = &job.runs[r];
+                        let norm: Norm = norm_label.parse()?;
+                        let betas = if job.scene.is_some() {
+                            &tuning.study
+                        } else {
+                            &tuning.chosen
+                        };
+                        let beta = *betas.get(&norm.label()).ok_or_else(|| {
                     SimError::Task(format!(
                         "no tuned beta for norm {norm_label}: add it to `norms` so that it is tuned"
                     ))
                 })?;
-                let learning = Learning {
-                    norm,
-                    beta,
-                    user: SimulatedUser {
-                        model: *model,
-                        noise,
-                    },
-                    iterations,
+                        let learning = Learning {
+                            norm,
+                            beta,
+                            user: SimulatedUser {
+                                model: *model,
+                                noise,
+                            },
+                            iterations,
+                        };
+                        let mut rng = ChaCha8Rng::seed_from_u64(derive(job.seed, "noise", &[]));
+                        let records = run(&task, reference, &learning, &mut rng, &mut Silent)?;
+                        sink(&rows_of(&keys[r], beta, &records))?;
+                        progress.advance();
+                    }
+                    Ok::<(), SimError>(())
                 };
-                let mut rng = ChaCha8Rng::seed_from_u64(derive(job.seed, "noise", &[]));
-                let records = run(task, reference, &learning, &mut rng, &mut Silent)?;
-                *plans.lock().expect("not poisoned") += records.len();
-                sink(&rows_of(&keys[r], beta, &records))?;
-                progress.advance();
+            match job.scene {
+                None => {
+                    let (task, truth) = world.random(job.types, job.instances, job.seed)?;
+                    let reference = Reference::new(
+                        &Timed {
+                            task: &task,
+                            clock: &plans,
+                        },
+                        &truth,
+                    );
+                    run_pending(&task, &reference, config.noise, config.iterations)
+                }
+                Some(s) => run_pending(
+                    &study[s].task,
+                    &study_references[s],
+                    config.study.noise,
+                    config.study.iterations,
+                ),
             }
-            Ok::<(), SimError>(())
-        };
-        match job.scene {
-            None => {
-                let (task, truth) = world.random(job.types, job.instances, job.seed)?;
-                let reference = Reference::new(&task, &truth);
-                *plans.lock().expect("not poisoned") += 1 + config.planner.restarts;
-                run_pending(&task, &reference, config.noise, config.iterations)
-            }
-            Some(s) => run_pending(
-                &study[s].task,
-                &study_references[s],
-                config.study.noise,
-                config.study.iterations,
-            ),
-        }
+        })
     });
     progress.end();
     outcome?;
     Ok(Stats {
         runs: total,
-        plans: plans.into_inner().expect("not poisoned"),
+        plans: plans.plans(),
         seconds: clock.elapsed().as_secs_f64(),
+        planning_seconds: plans.seconds(),
+        busy_seconds: busy.seconds(),
     })
 }

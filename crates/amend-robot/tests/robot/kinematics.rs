@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use amend_robot::{Robot, TrajectoryFrames};
+use amend_robot::{IsometryMatrix3, Robot, TrajectoryFrames};
 use nalgebra::{Matrix6xX, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -35,6 +35,23 @@ fn k_chain(path: &Path, link: &str) -> k::SerialChain<f64> {
     k::SerialChain::from_end(&end)
 }
 
+/// Asserts that our pose and k's agree to `TOL` in every entry.
+fn assert_same_pose(path: &Path, ours: &IsometryMatrix3<f64>, theirs: &k::Isometry3<f64>) {
+    let their_r = theirs.rotation.to_rotation_matrix();
+    for i in 0..3 {
+        let d = ours.translation.vector[i] - theirs.translation.vector[i];
+        assert!(d.abs() < TOL, "{}: p[{i}] differs by {d}", path.display());
+        for j in 0..3 {
+            let d = ours.rotation.matrix()[(i, j)] - their_r.matrix()[(i, j)];
+            assert!(
+                d.abs() < TOL,
+                "{}: R[{i}][{j}] differs by {d}",
+                path.display()
+            );
+        }
+    }
+}
+
 #[test]
 fn is_send_and_sync() {
     fn check<T: Send + Sync>() {}
@@ -57,19 +74,7 @@ fn tip_pose_and_jacobian_agree_with_k() {
             robot.forward_kinematics(&q, &mut frames).unwrap();
             robot.tip_jacobian(&frames, &mut jac).unwrap();
             let ours = frames.tip();
-            let their_r = theirs.rotation.to_rotation_matrix();
-            for i in 0..3 {
-                let d = ours.translation.vector[i] - theirs.translation.vector[i];
-                assert!(d.abs() < TOL, "{}: p[{i}] differs by {d}", path.display());
-                for j in 0..3 {
-                    let d = ours.rotation.matrix()[(i, j)] - their_r.matrix()[(i, j)];
-                    assert!(
-                        d.abs() < TOL,
-                        "{}: R[{i}][{j}] differs by {d}",
-                        path.display()
-                    );
-                }
-            }
+            assert_same_pose(&path, ours, &theirs);
             let their_j = k::jacobian(&arm);
             for r in 0..6 {
                 for c in 0..robot.dof() {
@@ -86,6 +91,58 @@ fn tip_pose_and_jacobian_agree_with_k() {
             assert!((direct.translation.vector - ours.translation.vector).norm() < 1e-15);
         }
     }
+}
+
+#[test]
+fn fused_tip_pose_and_jacobian_agree_with_k_and_the_two_step_path() {
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    for (path, tip, robot) in robots() {
+        let arm = k_chain(&path, &tip);
+        let mut frames = robot.frames();
+        let mut two_step = robot.jacobian_buffer();
+        let mut fused = robot.jacobian_buffer();
+        for _ in 0..300 {
+            let q = random_configuration(&robot, &mut rng);
+            arm.set_joint_positions_unchecked(&q);
+            arm.update_transforms();
+            let theirs = arm.end_transform();
+            let their_j = k::jacobian(&arm);
+            let pose = robot.tip_pose_and_jacobian(&q, &mut fused).unwrap();
+            robot.forward_kinematics(&q, &mut frames).unwrap();
+            robot.tip_jacobian(&frames, &mut two_step).unwrap();
+            assert_same_pose(&path, &pose, &theirs);
+            // The same walk gives the same pose, bit for bit.
+            assert_eq!(&pose, frames.tip(), "{}", path.display());
+            for r in 0..6 {
+                for c in 0..robot.dof() {
+                    let d = fused[(r, c)] - their_j[(r, c)];
+                    assert!(d.abs() < TOL, "{}: J[{r}][{c}] off by {d}", path.display());
+                    // z x p - z x o against z x (p - o): rounding only.
+                    let d = fused[(r, c)] - two_step[(r, c)];
+                    assert!(
+                        d.abs() < 1e-14,
+                        "{}: J[{r}][{c}] off by {d}",
+                        path.display()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn fused_tip_pose_and_jacobian_check_sizes() {
+    let robot = Robot::jaco2();
+    let mut jac = robot.jacobian_buffer();
+    let err = robot
+        .tip_pose_and_jacobian(&[0.0; 6], &mut jac)
+        .unwrap_err();
+    assert!(err.to_string().contains("6"), "{err}");
+    let mut small = Matrix6xX::zeros(6);
+    let err = robot
+        .tip_pose_and_jacobian(&[0.0; 7], &mut small)
+        .unwrap_err();
+    assert!(err.to_string().contains("Jacobian"), "{err}");
 }
 
 #[test]

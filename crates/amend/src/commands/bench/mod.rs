@@ -2,6 +2,8 @@
 
 pub mod extrapolate;
 pub mod kinematics;
+pub mod plan;
+pub mod sim;
 
 use anyhow::Result;
 
@@ -10,6 +12,8 @@ use anyhow::Result;
 pub enum Bench {
     Extrapolate(extrapolate::Args),
     Kinematics(kinematics::Args),
+    Plan(plan::Args),
+    Sim(sim::Args),
 }
 
 /// Runs the chosen benchmark.
@@ -17,5 +21,7 @@ pub fn run(bench: Bench) -> Result<()> {
     match bench {
         Bench::Extrapolate(args) => extrapolate::run(args),
         Bench::Kinematics(args) => kinematics::run(args),
+        Bench::Plan(args) => plan::run(args),
+        Bench::Sim(args) => sim::run(args),
     }
 }
