@@ -101,13 +101,15 @@ function waypointPose(path, t) {
 
 function currentArm(now) {
   if (animation) {
-    const s = Math.min(1, (now - animation.start) / ANIMATION_MS);
+    // A frame's time can precede the animation's start (it is when the frame began).
+    const s = Math.min(1, Math.max(0, (now - animation.start) / ANIMATION_MS));
     const poses = animation.path.poses;
     const k = Math.min(poses.length - 1, Math.round(s * (poses.length - 1)));
     if (s >= 1) {
+      // The last frame of the animation; the next shows the arm at the selected waypoint.
       animation = null;
-      amendState.animating = false;
       refreshControls();
+      schedule();
     }
     return poses[k];
   }
@@ -194,6 +196,7 @@ function frame(now) {
     waypointScreens: view.plan.tips.map(screenOf),
   };
   amendState.ready = true;
+  amendState.animating = Boolean(animation) || scheduled;
   if (preview && !preview.drawnAt) {
     preview.drawnAt = drawnAt;
     const ms = drawnAt - preview.clock;
@@ -381,8 +384,10 @@ canvas.addEventListener("pointermove", (e) => {
 function endPointer(e) {
   if (!pointer || e.pointerId !== pointer.id) return;
   const [x, y] = canvasPoint(e);
+  // A click (a press that did not move) picks the nearest waypoint dot, also when it landed
+  // on the cup's handle: a dot next to the selected one lies within the handle.
   const click = Math.hypot(x - pointer.startX, y - pointer.startY) < 4;
-  if (click && pointer.kind !== "cup" && view.phase === "correct" && !animation) {
+  if (click && view.phase === "correct" && !animation) {
     let best = null;
     view.plan.tips.forEach((tip, t) => {
       if (t === 0 || t === view.plan.tips.length - 1) return;
@@ -390,7 +395,7 @@ function endPointer(e) {
       const d = Math.hypot(sx - x, sy - y);
       if (d < 16 && (!best || d < best.d)) best = { t, d };
     });
-    if (best) selectWaypoint(best.t);
+    if (best && !(pointer.kind === "cup" && best.t === selected)) selectWaypoint(best.t);
   }
   pointer = null;
   schedule();

@@ -1,0 +1,318 @@
+// The studio end to end in a real browser (Debian's Chromium, driven by playwright-core).
+//
+// Starts `amend studio` on a free port with a fresh database, then as a person would: explores
+// (picks a waypoint by clicking its dot, drags the cup with the mouse, switches the norm,
+// commits a correction), runs a study session (goal, a correction, the two ratings), kills the
+// server with SIGKILL, starts it again on the same database and checks that the page resumes
+// the session where it was. It writes what the page drew and measured to the JSON file
+// AMEND_E2E_OUT; the Rust test that runs this script (crates/amend/tests/studio_browser.rs)
+// checks that against the database and `amend extrapolate`.
+//
+// Environment:
+//   AMEND_BIN          the amend binary (required)
+//   AMEND_E2E_DIR      a scratch folder: the database and the browser profile go here (required)
+//   AMEND_E2E_OUT      where to write the results (required)
+//   AMEND_SCREENSHOTS  a folder for the page's screenshots (optional)
+//   CHROMIUM           the browser (default /usr/bin/chromium)
+
+import { spawn } from "node:child_process";
+import { mkdirSync, writeFileSync } from "node:fs";
+import { join } from "node:path";
+import { chromium } from "playwright-core";
+
+const BIN = required("AMEND_BIN");
+const DIR = required("AMEND_E2E_DIR");
+const OUT = required("AMEND_E2E_OUT");
+const SHOTS = process.env.AMEND_SCREENSHOTS || null;
+const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
+const DB = join(DIR, "studio.sqlite");
+const DRAG_MOVES = 30;
+const TIMEOUT = 60_000;
+
+function required(name) {
+  const value = process.env[name];
+  if (!value) {
+    console.error(`studio e2e: set ${name}`);
+    process.exit(2);
+  }
+  return value;
+}
+
+function log(...parts) {
+  console.log("studio e2e:", ...parts);
+}
+
+function check(condition, message) {
+  if (!condition) throw new Error(`check failed: ${message}`);
+}
+
+// Starts the server; resolves with the process and its URL once it has printed the URL.
+function startServer() {
+  return new Promise((resolve, reject) => {
+    const child = spawn(BIN, ["studio", "--port", "0", "--db", DB], { stdio: ["ignore", "pipe", "pipe"] });
+    let out = "";
+    let err = "";
+    const timer = setTimeout(() => reject(new Error(`the server printed no URL in ${TIMEOUT} ms:\n${out}\n${err}`)), TIMEOUT);
+    child.stdout.on("data", (chunk) => {
+      out += chunk;
+      const match = out.match(/amend studio: (http:\/\/127\.0\.0\.1:\d+\/)/);
+      if (match) {
+        clearTimeout(timer);
+        resolve({ child, url: match[1] });
+      }
+    });
+    child.stderr.on("data", (chunk) => (err += chunk));
+    child.on("exit", (code, signal) => {
+      clearTimeout(timer);
+      if (!out.includes("amend studio:")) reject(new Error(`the server exited (${code ?? signal}):\n${err}`));
+    });
+  });
+}
+
+function kill(server) {
+  return new Promise((resolve) => {
+    if (server.child.exitCode !== null || server.child.signalCode !== null) return resolve();
+    server.child.once("exit", () => resolve());
+    server.child.kill("SIGKILL");
+  });
+}
+
+const consoleErrors = [];
+const state = (page) => page.evaluate(() => JSON.parse(JSON.stringify(window.amendState)));
+
+async function waitFor(page, predicate, arg, what) {
+  try {
+    await page.waitForFunction(predicate, arg, { timeout: TIMEOUT, polling: 10 });
+  } catch (e) {
+    const s = await state(page).catch(() => null);
+    if (SHOTS) await page.screenshot({ path: join(SHOTS, "failure.png") }).catch(() => {});
+    const brief = s && { phase: s.phase, error: s.error, busy: s.busy, animating: s.animating, selected: s.selected, preview: s.preview, drags: s.latencies.drag.length, cup: s.drawn && s.drawn.cupScreen };
+    throw new Error(`timed out waiting for ${what}; page state: ${JSON.stringify(brief)}; console errors: ${consoleErrors.join("; ") || "none"}`);
+  }
+}
+
+// Waits until the page is idle in `phase`: no request in flight, no animation running.
+const idle = (page, phase) =>
+  waitFor(page, (p) => window.amendState.ready && window.amendState.phase === p && !window.amendState.busy && !window.amendState.animating, phase, `phase ${phase}`);
+
+async function shot(page, name) {
+  if (!SHOTS) return;
+  mkdirSync(SHOTS, { recursive: true });
+  await page.screenshot({ path: join(SHOTS, name) });
+  log(`screenshot ${name}`);
+}
+
+// Clicks waypoint t's dot on the plan; checks the page selected it.
+async function pickWaypoint(page, t) {
+  const s = await state(page);
+  const [x, y] = s.drawn.waypointScreens[t];
+  await page.mouse.click(x, y);
+  await waitFor(page, (t) => window.amendState.selected === t, t, `waypoint ${t} selected`);
+}
+
+// Presses on the cup and moves the mouse `moves` times, each time waiting until the page has
+// drawn the extrapolation of that move. Returns the drag latencies the page measured.
+async function dragCup(page, moves, step) {
+  const before = (await state(page)).latencies.drag.length;
+  const s = await state(page);
+  let [x, y] = s.drawn.cupScreen;
+  await page.mouse.move(x, y);
+  await page.mouse.down();
+  for (let k = 1; k <= moves; k++) {
+    x += step[0];
+    y += step[1];
+    await page.mouse.move(x, y);
+    await waitFor(page, (n) => window.amendState.latencies.drag.length >= n && !window.amendState.busy, before + k, `drag move ${k} drawn`);
+  }
+  await page.mouse.up();
+  const after = await state(page);
+  check(!after.error, `the page showed an error while dragging: ${after.error}`);
+  return { page: after.latencies.drag.slice(before), server: after.latencies.dragServer.slice(before) };
+}
+
+// What the page shows of the current preview, for the Rust side to check.
+async function drawnPreview(page) {
+  const s = await state(page);
+  check(s.preview && s.drawn.preview === s.preview.id, "the drawn extrapolation is the latest preview");
+  check(s.drawn.correctedWaypoints && s.drawn.correctedWaypoints.length === s.plan.length, "an extrapolated trajectory is drawn");
+  return {
+    id: s.preview.id,
+    waypoint: s.preview.waypoint,
+    q: s.preview.q,
+    drawn: s.drawn.correctedWaypoints,
+    drawnTips: s.drawn.corrected,
+    plan: s.plan,
+  };
+}
+
+const median = (xs) => {
+  const s = [...xs].sort((a, b) => a - b);
+  const m = s.length >> 1;
+  return s.length % 2 ? s[m] : (s[m - 1] + s[m]) / 2;
+};
+
+async function main() {
+  mkdirSync(DIR, { recursive: true });
+  let server = await startServer();
+  log(`server at ${server.url}`);
+  const browser = await chromium.launchPersistentContext(join(DIR, "profile"), {
+    executablePath: CHROMIUM,
+    headless: true,
+    viewport: { width: 1280, height: 800 },
+    args: [
+      "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+      "--disable-background-networking", "--disable-component-update", "--disable-sync",
+      "--enable-unsafe-swiftshader",
+    ],
+  });
+  const result = {};
+  try {
+    const page = await browser.newPage();
+    page.on("console", (m) => m.type() === "error" && consoleErrors.push(m.text()));
+    page.on("pageerror", (e) => consoleErrors.push(String(e)));
+
+    // ---- explore ----------------------------------------------------------------------
+    await page.goto(server.url);
+    await waitFor(page, () => window.amendState.ready, undefined, "the start screen");
+    await page.click("#explore");
+    await idle(page, "correct");
+    const webgl = await page.evaluate(() => {
+      const gl = document.getElementById("scene").getContext("webgl");
+      const info = gl && gl.getExtension("WEBGL_debug_renderer_info");
+      return info ? gl.getParameter(info.UNMASKED_RENDERER_WEBGL) : gl ? "webgl" : null;
+    });
+    log(`renderer: ${webgl}`);
+    const s0 = await state(page);
+    const n = s0.plan.length;
+    const target = s0.selected === 4 ? 5 : 4;
+    check(target >= 1 && target <= n - 2, `waypoint ${target} is interior (n = ${n})`);
+    await pickWaypoint(page, target);
+    const norms = await page.$$eval('input[name="norm"]', (xs) => xs.map((x) => x.value));
+    check(norms.length >= 2, `the norm chooser offers several norms: ${norms}`);
+    const firstNorm = await page.$eval('input[name="norm"]:checked', (x) => x.value);
+    const drag = await dragCup(page, DRAG_MOVES, [-2, 1]);
+    const first = { ...(await drawnPreview(page)), norm: firstNorm };
+    check(first.waypoint === target, "the preview is of the picked waypoint");
+    // The same correction under another norm.
+    const otherNorm = norms.find((x) => x !== firstNorm);
+    await page.check(`input[name="norm"][value="${otherNorm}"]`);
+    await waitFor(page, (id) => window.amendState.drawn.preview !== null && window.amendState.drawn.preview > id && !window.amendState.busy, first.id, "the other norm's extrapolation drawn");
+    const second = { ...(await drawnPreview(page)), norm: otherNorm };
+    check(JSON.stringify(second.q) === JSON.stringify(first.q), "switching the norm keeps the correction");
+    await shot(page, "studio-explore.png");
+    // Commit: weights update, replan, the new plan drawn.
+    const commits = [];
+    const beforeWeights = await page.$$eval("#weights .weight-value", (xs) => xs.map((x) => x.textContent));
+    await page.click("#correct");
+    await waitFor(page, (k) => window.amendState.latencies.commit.length > k, 0, "the new plan drawn");
+    await idle(page, "correct");
+    const afterCommit = await state(page);
+    commits.push(...afterCommit.latencies.commit.map((ms, k) => ({ ms, plan_ms: afterCommit.latencies.commitPlan[k] })));
+    check(afterCommit.iteration === 1, "one correction counted");
+    check(JSON.stringify(afterCommit.plan) !== JSON.stringify(first.plan), "the robot replanned");
+    const afterWeights = await page.$$eval("#weights .weight-value", (xs) => xs.map((x) => x.textContent));
+    check(afterWeights.length > 0 && JSON.stringify(afterWeights) !== JSON.stringify(beforeWeights), `the weight bars changed: ${beforeWeights} -> ${afterWeights}`);
+    // More commits, for the latency: pick, drag a little, correct.
+    for (let k = 0; k < 4; k++) {
+      await pickWaypoint(page, 2 + k);
+      await dragCup(page, 3, [0, -3]);
+      const count = (await state(page)).latencies.commit.length;
+      await page.click("#correct");
+      await waitFor(page, (c) => window.amendState.latencies.commit.length > c, count, "the new plan drawn");
+      await idle(page, "correct");
+    }
+    const explored = await state(page);
+    result.explore = {
+      token: explored.token,
+      previews: [first, second],
+      iterations: explored.iteration,
+      weights: afterWeights,
+    };
+    result.latency = {
+      drag_ms: drag.page,
+      drag_server_ms: drag.server,
+      commit_ms: explored.latencies.commit,
+      commit_plan_ms: explored.latencies.commitPlan,
+    };
+
+    // ---- study ------------------------------------------------------------------------
+    await page.goto(server.url);
+    await waitFor(page, () => window.amendState.ready && document.getElementById("participant"), undefined, "the start screen");
+    await page.fill("#participant", "E2E01");
+    await page.click("#start-study");
+    await idle(page, "goal");
+    const goalText = await page.textContent("#panel");
+    await shot(page, "studio-study-goal.png");
+    await page.click("#begin");
+    await idle(page, "correct");
+    const studyStart = await state(page);
+    const shownText = await page.evaluate(() => document.body.innerText);
+    check(!/euclid|velocit|rbf|norm/i.test(shownText), `a participant sees no norm names: ${shownText}`);
+    check(!(await page.$('input[name="norm"]')), "a participant cannot choose the norm");
+    await dragCup(page, 16, [2, 3]);
+    const studyPreview = await drawnPreview(page);
+    await page.click("#correct");
+    await idle(page, "rate");
+    await shot(page, "studio-study-rate.png");
+    await page.check("#rating-corrected-6");
+    await page.check("#rating-planned-3");
+    await page.click("#submit-ratings");
+    await idle(page, "correct");
+    const rated = await state(page);
+    check(rated.iteration === 1, "the study counted one correction");
+    await shot(page, "studio-study-correct.png");
+
+    // ---- kill the server mid-session, start it again, resume ------------------------------
+    await kill(server);
+    log("server killed (SIGKILL)");
+    server = await startServer();
+    log(`server restarted at ${server.url}`);
+    await page.goto(`${server.url}?session=${rated.token}`);
+    await idle(page, "correct");
+    const resumed = await state(page);
+    check(resumed.token === rated.token, "the same session");
+    check(resumed.iteration === rated.iteration, `the iteration resumed: ${resumed.iteration} vs ${rated.iteration}`);
+    check(resumed.block.position === rated.block.position, "the block resumed");
+    check(JSON.stringify(resumed.plan) === JSON.stringify(rated.plan), "the plan resumed exactly");
+    // Finish the part: "It's right now", then the six statements.
+    await page.click("#stop");
+    await idle(page, "statements");
+    const statementCount = await page.$$eval("fieldset.likert", (xs) => xs.length);
+    const answers = Array.from({ length: statementCount }, (_, k) => 1 + ((k * 3) % 7));
+    for (let k = 0; k < statementCount; k++) await page.check(`#statement-${k + 1}-${answers[k]}`);
+    await shot(page, "studio-study-statements.png");
+    await page.click("#submit-statements");
+    await idle(page, "goal");
+    const next = await state(page);
+    check(next.block.position === 1, "the next part begins with its goal");
+    check(next.block.label !== studyStart.block.label, "the parts have different labels");
+    check(consoleErrors.length === 0, `no errors in the page's console: ${consoleErrors.join("; ")}`);
+
+    result.study = {
+      token: rated.token,
+      goal_text: goalText,
+      first_label: studyStart.block.label,
+      preview: studyPreview,
+      ratings: [6, 3],
+      statements: answers,
+      resumed: { iteration: resumed.iteration, block: resumed.block.position, phase: resumed.phase },
+    };
+    result.webgl = webgl;
+    result.db = DB;
+    writeFileSync(OUT, JSON.stringify(result, null, 1));
+    const l = result.latency;
+    log(`drag: page median ${median(l.drag_ms).toFixed(2)} ms, server median ${median(l.drag_server_ms).toFixed(2)} ms over ${l.drag_ms.length} moves`);
+    log(`commit to new plan drawn: median ${median(l.commit_ms).toFixed(2)} ms (planning ${median(l.commit_plan_ms).toFixed(2)} ms) over ${l.commit_ms.length} corrections`);
+  } finally {
+    await browser.close();
+    await kill(server);
+  }
+}
+
+main().then(
+  () => log("passed"),
+  (e) => {
+    console.error(`studio e2e failed: ${e.stack || e}`);
+    process.exit(1);
+  },
+);

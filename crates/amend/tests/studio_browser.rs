@@ -1,0 +1,289 @@
+//! `amend studio` in a real browser: crates/amend-studio/e2e/studio.test.mjs drives Debian's
+//! Chromium through the page (pick a waypoint, drag the cup, switch the norm, correct, run a
+//! study session, rate, kill the server with SIGKILL, restart it and resume). This test runs
+//! that script on the `amend` binary under test and checks what the page drew against the
+//! database and against `amend extrapolate` on the same plan and correction.
+//!
+//! Needs Chromium at /usr/bin/chromium (or $CHROMIUM) and `npm ci` in crates/amend-studio/e2e;
+//! `.ci/run` installs both. Set AMEND_E2E=0 to skip it. AMEND_SCREENSHOTS=DIR keeps the
+//! page's screenshots (docs/img holds the ones in the docs).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use rusqlite::{Connection, OpenFlags, OptionalExtension};
+use serde_json::{Value, json};
+
+/// How close the drawn extrapolation must be to the library's (the page gets the server's
+/// JSON, which round-trips f64 exactly; the tolerance only allows for the CLI's own run).
+const TOLERANCE: f64 = 1e-9;
+
+fn matrix(value: &Value) -> Vec<Vec<f64>> {
+    serde_json::from_value(value.clone()).expect("a list of rows of numbers")
+}
+
+fn largest_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    assert_eq!(a.len(), b.len(), "waypoint counts differ");
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| {
+            assert_eq!(x.len(), y.len(), "joint counts differ");
+            x.iter().zip(y).map(|(p, q)| (p - q).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
+/// `amend extrapolate --norm NORM` on the plan and one correction.
+fn library_extrapolation(
+    plan: &[Vec<f64>],
+    waypoint: usize,
+    q: &[f64],
+    norm: &str,
+) -> Vec<Vec<f64>> {
+    let request = json!({
+        "trajectory": {"waypoints": plan},
+        "corrections": [{"index": waypoint, "q": q}],
+    });
+    let mut child = Command::new(env!("CARGO_BIN_EXE_amend"))
+        .args(["extrapolate", "--norm", norm])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    serde_json::to_writer(child.stdin.take().unwrap(), &request).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "amend extrapolate failed");
+    let answer: Value = serde_json::from_slice(&out.stdout).unwrap();
+    matrix(&answer["trajectory"]["waypoints"])
+}
+
+fn session_id(db: &Connection, token: &str) -> i64 {
+    db.query_row("SELECT id FROM sessions WHERE token = ?1", [token], |r| {
+        r.get(0)
+    })
+    .unwrap_or_else(|e| panic!("no session {token} in the database: {e}"))
+}
+
+/// Checks one preview the page drew: the database has it as drawn, it extrapolates the
+/// plan the database has for its iteration, and the library gives the same trajectory.
+fn check_preview(
+    db: &Connection,
+    session: i64,
+    preview: &Value,
+    norm: Option<&str>,
+) -> Vec<Vec<f64>> {
+    let id = preview["id"].as_i64().unwrap();
+    let (stored_session, block, iteration, waypoint, q, stored_norm, corrected): (
+        i64,
+        i64,
+        i64,
+        i64,
+        String,
+        String,
+        String,
+    ) = db
+        .query_row(
+            "SELECT session_id, block, iteration, waypoint, q, norm, corrected FROM previews WHERE id = ?1",
+            [id],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?, r.get(6)?)),
+        )
+        .unwrap_or_else(|e| panic!("preview {id} is not in the database: {e}"));
+    assert_eq!(stored_session, session);
+    assert_eq!(waypoint, preview["waypoint"].as_i64().unwrap());
+    if let Some(norm) = norm {
+        assert_eq!(stored_norm, norm, "the preview's norm");
+    }
+    let q: Vec<f64> = serde_json::from_str(&q).unwrap();
+    let drawn_q: Vec<f64> = serde_json::from_value(preview["q"].clone()).unwrap();
+    assert_eq!(q, drawn_q, "the stored correction is the one the page drew");
+    let stored: Value = serde_json::from_str(&corrected).unwrap();
+    let stored = matrix(&stored["waypoints"]);
+    let drawn = matrix(&preview["drawn"]);
+    assert_eq!(
+        stored, drawn,
+        "the page drew the stored extrapolation exactly"
+    );
+    let plan: String = db
+        .query_row(
+            "SELECT trajectory FROM plans WHERE session_id = ?1 AND block = ?2 AND iteration = ?3",
+            [session, block, iteration],
+            |r| r.get(0),
+        )
+        .unwrap();
+    let plan: Value = serde_json::from_str(&plan).unwrap();
+    let plan = matrix(&plan["waypoints"]);
+    assert_eq!(
+        plan,
+        matrix(&preview["plan"]),
+        "the page's plan is the stored one"
+    );
+    let library = library_extrapolation(&plan, waypoint as usize, &q, &stored_norm);
+    let difference = largest_difference(&drawn, &library);
+    assert!(
+        difference <= TOLERANCE,
+        "drawn vs amend extrapolate --norm {stored_norm}: largest difference {difference:e}"
+    );
+    // The correction is where the person put it.
+    assert!(largest_difference(&[drawn[waypoint as usize].clone()], &[q]) <= TOLERANCE);
+    drawn
+}
+
+fn median(values: &Value) -> f64 {
+    let mut v: Vec<f64> = serde_json::from_value(values.clone()).unwrap();
+    assert!(!v.is_empty());
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        (v[m - 1] + v[m]) / 2.0
+    }
+}
+
+#[test]
+fn the_studio_in_a_real_browser() {
+    if std::env::var("AMEND_E2E").as_deref() == Ok("0") {
+        eprintln!("the studio's browser test is skipped: AMEND_E2E=0");
+        return;
+    }
+    let e2e = Path::new(env!("CARGO_MANIFEST_DIR")).join("../amend-studio/e2e");
+    assert!(
+        e2e.join("node_modules/playwright-core").is_dir(),
+        "the browser test needs its driver: run `npm ci` in {} (.ci/run does), or set AMEND_E2E=0 to skip it",
+        e2e.display()
+    );
+    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    assert!(
+        Path::new(&chromium).exists(),
+        "the browser test needs Chromium at {chromium} (apt-get install chromium; .ci/run does), or set AMEND_E2E=0 to skip it"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("result.json");
+    let mut node = Command::new("node");
+    node.arg("studio.test.mjs")
+        .current_dir(&e2e)
+        .env("AMEND_BIN", env!("CARGO_BIN_EXE_amend"))
+        .env("AMEND_E2E_DIR", dir.path().join("run"))
+        .env("AMEND_E2E_OUT", &out)
+        .env("CHROMIUM", &chromium);
+    if let Ok(shots) = std::env::var("AMEND_SCREENSHOTS") {
+        node.env("AMEND_SCREENSHOTS", PathBuf::from(shots));
+    }
+    let status = node.status().expect("node runs");
+    assert!(
+        status.success(),
+        "the browser script failed (its output is above)"
+    );
+
+    let result: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let db = Connection::open_with_flags(
+        result["db"].as_str().unwrap(),
+        OpenFlags::SQLITE_OPEN_READ_ONLY,
+    )
+    .unwrap();
+    let journal: String = db
+        .query_row("PRAGMA journal_mode", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(journal, "wal");
+
+    // Exploring: the same correction under two norms, both as the library has them.
+    let explore = &result["explore"];
+    let session = session_id(&db, explore["token"].as_str().unwrap());
+    let previews = explore["previews"].as_array().unwrap();
+    let first = check_preview(&db, session, &previews[0], previews[0]["norm"].as_str());
+    let second = check_preview(&db, session, &previews[1], previews[1]["norm"].as_str());
+    assert!(
+        largest_difference(&first, &second) > 1e-6,
+        "two norms spread the same correction differently"
+    );
+    let corrections: i64 = db
+        .query_row(
+            "SELECT COUNT(*) FROM corrections WHERE session_id = ?1",
+            [session],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(corrections, explore["iterations"].as_i64().unwrap());
+    // Each correction's weights follow the paper's rule w' = w - beta (phi(xibar) - phi(xi)).
+    let mut rows = db
+        .prepare(
+            "SELECT beta, phi_planned, phi_corrected, weights_before, weights_after FROM corrections
+             WHERE session_id = ?1 ORDER BY iteration",
+        )
+        .unwrap();
+    let updates = rows
+        .query_map([session], |r| {
+            Ok((
+                r.get::<_, f64>(0)?,
+                r.get::<_, String>(1)?,
+                r.get::<_, String>(2)?,
+                r.get::<_, String>(3)?,
+                r.get::<_, String>(4)?,
+            ))
+        })
+        .unwrap();
+    for update in updates {
+        let (beta, phi, phi_bar, before, after) = update.unwrap();
+        let parse = |s: &str| serde_json::from_str::<Vec<f64>>(s).unwrap();
+        let (phi, phi_bar, before, after) =
+            (parse(&phi), parse(&phi_bar), parse(&before), parse(&after));
+        for k in 0..before.len() {
+            let expected = before[k] - beta * (phi_bar[k] - phi[k]);
+            assert!((after[k] - expected).abs() <= 1e-12 * expected.abs().max(1.0));
+        }
+    }
+
+    // The study: the preview, the ratings and statements as submitted, resumed after SIGKILL.
+    let study = &result["study"];
+    let session = session_id(&db, study["token"].as_str().unwrap());
+    check_preview(&db, session, &study["preview"], None);
+    let ratings: (i64, i64) = db
+        .query_row(
+            "SELECT corrected, planned FROM ratings WHERE session_id = ?1 AND block = 0 AND iteration = 0",
+            [session],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    assert_eq!(ratings, (6, 3));
+    let mut rows = db
+        .prepare("SELECT rating FROM statements WHERE session_id = ?1 AND block = 0 ORDER BY item")
+        .unwrap();
+    let statements: Vec<i64> = rows
+        .query_map([session], |r| r.get(0))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    let submitted: Vec<i64> = serde_json::from_value(study["statements"].clone()).unwrap();
+    assert_eq!(statements.len(), 6, "the paper's six statements");
+    assert_eq!(statements, submitted);
+    let reason: Option<String> = db
+        .query_row(
+            "SELECT stop_reason FROM blocks WHERE session_id = ?1 AND position = 0",
+            [session],
+            |r| r.get(0),
+        )
+        .optional()
+        .unwrap()
+        .flatten();
+    assert_eq!(reason.as_deref(), Some("right-now"));
+    assert_eq!(study["resumed"]["phase"], "correct");
+    assert_eq!(study["resumed"]["iteration"], 1);
+    // The page posted its measurements.
+    let timings: i64 = db
+        .query_row("SELECT COUNT(*) FROM timings", [], |r| r.get(0))
+        .unwrap();
+    assert!(timings > 0, "the page recorded its latencies");
+
+    let latency = &result["latency"];
+    eprintln!(
+        "studio latency ({} build): drag, move to extrapolation drawn, median {:.2} ms (server {:.2} ms); correct to new plan drawn, median {:.2} ms",
+        if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        },
+        median(&latency["drag_ms"]),
+        median(&latency["drag_server_ms"]),
+        median(&latency["commit_ms"]),
+    );
+}
