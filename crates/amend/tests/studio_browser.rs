@@ -274,6 +274,44 @@ fn the_studio_in_a_real_browser() {
         .unwrap();
     assert!(timings > 0, "the page recorded its latencies");
 
+    // `amend study export` and `amend study analyze` read the same database.
+    let db_path = result["db"].as_str().unwrap();
+    let export = Command::new(env!("CARGO_BIN_EXE_amend"))
+        .args(["study", "export", "--db", db_path])
+        .output()
+        .unwrap();
+    assert!(export.status.success());
+    let csv = String::from_utf8(export.stdout).unwrap();
+    let rows: Vec<&str> = csv.lines().filter(|l| l.starts_with("E2E01,")).collect();
+    assert!(
+        rows.iter().any(|l| l.ends_with(",1,rating_corrected,6")),
+        "{csv}"
+    );
+    assert!(
+        rows.iter().any(|l| l.ends_with(",1,rating_planned,3")),
+        "{csv}"
+    );
+    assert!(
+        rows.iter()
+            .any(|l| l.ends_with(&format!(",,statement_1,{}", submitted[0]))),
+        "{csv}"
+    );
+    assert!(
+        rows.iter().any(|l| l.ends_with(",,stopped_early,1")),
+        "{csv}"
+    );
+    let analyze = Command::new(env!("CARGO_BIN_EXE_amend"))
+        .args(["study", "analyze", "--db", db_path])
+        .output()
+        .unwrap();
+    assert!(analyze.status.success());
+    let text = String::from_utf8(analyze.stdout).unwrap();
+    assert!(
+        text.starts_with("1 study participants, 0 finished"),
+        "{text}"
+    );
+    assert!(text.contains("rating_corrected"), "{text}");
+
     let latency = &result["latency"];
     eprintln!(
         "studio latency ({} build): drag, move to extrapolation drawn, median {:.2} ms (server {:.2} ms); correct to new plan drawn, median {:.2} ms",
