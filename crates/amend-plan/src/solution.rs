@@ -53,7 +53,8 @@ pub struct Solution {
     pub trajectory: Trajectory,
     /// Its cost, recomputed from the trajectory.
     pub cost: Cost,
-    /// The smallest constraint value g_i at the end (>= 0 means satisfied).
+    /// The smallest constraint value g_i at the end (>= 0 means satisfied); infinite when the
+    /// problem has no constraint rows near activity (null in JSON).
     pub min_constraint: f64,
     /// Iterations used.
     pub iterations: usize,

@@ -196,10 +196,15 @@ pub fn run(args: Args) -> Result<()> {
         for (name, value) in &solution.cost.terms {
             out.push_str(&format!("  {name:<18} {value:>12.6}\n"));
         }
-        out.push_str(&format!(
-            "closest approach to a solid box, beyond the margin: {:.4} m\n",
-            solution.min_constraint
-        ));
+        // Infinite when the broad phase found no capsule near any solid box.
+        if solution.min_constraint.is_finite() {
+            out.push_str(&format!(
+                "closest approach to a solid box, beyond the margin: {:.4} m\n",
+                solution.min_constraint
+            ));
+        } else {
+            out.push_str("closest approach to a solid box: no part of the arm comes near one\n");
+        }
         if args.out.is_none() {
             out.push_str(&format!(
                 "trajectory: {}\n",
