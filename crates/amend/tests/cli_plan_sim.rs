@@ -90,34 +90,29 @@ fn plans_the_study_task_and_writes_json() {
 #[test]
 fn plan_refuses_bad_input() {
     let scene = repo("scenes/study_wide.toml");
-    refused(
-        &["plan", "--scene", &scene, "--weights", "tabel=1"],
-        &["tabel", "table"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "table=nan"],
-        &["weight of table is NaN", "finite"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "table=inf"],
-        &["weight of table is inf"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "table"],
-        &["'table' is not of the form name=value"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "table=high"],
-        &["'high', expected a number"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--waypoints", "2"],
-        &["at least 3 waypoints", "got 2"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "efficiency=-3"],
-        &["efficiency weight -3", "expected a total > 0"],
-    );
+    let cases: [(&[&str], &[&str]); 7] = [
+        (&["--weights", "tabel=1"], &["tabel", "table"]),
+        (
+            &["--weights", "table=nan"],
+            &["weight of table is NaN", "finite"],
+        ),
+        (&["--weights", "table=inf"], &["weight of table is inf"]),
+        (
+            &["--weights", "table"],
+            &["'table' is not of the form name=value"],
+        ),
+        (&["--weights", "table=high"], &["'high', expected a number"]),
+        (&["--waypoints", "2"], &["at least 3 waypoints", "got 2"]),
+        (
+            &["--weights", "efficiency=-3"],
+            &["efficiency weight -3", "expected a total > 0"],
+        ),
+    ];
+    for (extra, needles) in cases {
+        let mut args = vec!["plan", "--scene", &scene];
+        args.extend_from_slice(extra);
+        refused(&args, needles);
+    }
     refused(
         &["plan", "--scene", "/no/such/scene.toml"],
         &["/no/such/scene.toml"],
