@@ -185,11 +185,21 @@ fn sim_refuses_bad_input() {
         &["sim", "--config", config.to_str().unwrap()],
         &["environments is 0", "positive"],
     );
-    std::fs::write(&config, "types = []\n").unwrap();
-    refused(
-        &["sim", "--config", config.to_str().unwrap()],
-        &["types is []"],
-    );
+    // Empty grids, an empty norm list, a reversed beta range, a field of the wrong type.
+    let cases = [
+        ("types = []\n", "types is []"),
+        ("norms = []\n", "expected a non-empty list of norms"),
+        ("[tuning]\nbeta_count = 0\n", "tuning.beta_count is 0"),
+        (
+            "[tuning]\nbeta_min = 10.0\nbeta_max = 1.0\n",
+            "expected 0 < beta_min <= beta_max",
+        ),
+        ("seed = \"x\"\n", "line 1, column 8"),
+    ];
+    for (text, needle) in cases {
+        std::fs::write(&config, text).unwrap();
+        refused(&["sim", "--config", config.to_str().unwrap()], &[needle]);
+    }
     refused(
         &[
             "sim",
