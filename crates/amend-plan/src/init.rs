@@ -14,10 +14,10 @@ pub fn straight_line<P: Problem + ?Sized>(
 }
 
 /// Via-point seeds the default planner adds to the straight line (TrajOpt's multi-init). With
-/// two, the default planner ends within 1% of the best plan long multi-start runs find on
-/// every problem of the benchmark set; with none, on 34 of its 36 (measured; see
+/// three, the default planner ends within 1% of the best plan long multi-start runs find on
+/// 35 of the benchmark set's 36 problems; with two, on 34; with none, on 32 (measured; see
 /// docs/PLANNER.md).
-pub const DEFAULT_RESTARTS: usize = 2;
+pub const DEFAULT_RESTARTS: usize = 3;
 
 /// How far, in radians, the default via-point seeds move the midpoint.
 pub const DEFAULT_AMPLITUDE: f64 = 0.6;

@@ -75,8 +75,8 @@ pub(crate) fn evaluate<P: Problem + ?Sized>(
     let finite = objective.is_finite()
         && gradient.iter().all(|v| v.is_finite())
         && (0..rows.len()).all(|i| {
-            let (v, _, s, g) = rows.row(i);
-            v.is_finite() && s.is_finite() && g.iter().all(|x| x.is_finite())
+            let (v, _, a, b) = rows.row(i);
+            v.is_finite() && a.iter().chain(b).all(|x| x.is_finite())
         });
     finite.then_some(Evaluation {
         objective,

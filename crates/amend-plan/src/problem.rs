@@ -43,15 +43,16 @@ pub trait Problem: Sync {
     fn check_endpoint(&self, q: &[f64]) -> Result<(), String>;
 }
 
-/// Constraint rows g_i(xi) >= 0. A row depends on one configuration interpolated between
-/// waypoints t and t + 1, q = (1 - s) q_t + s q_{t+1} with s in [0, 1), and carries the
-/// gradient of g_i with respect to that configuration.
+/// Constraint rows g_i(xi) >= 0. A row depends on two consecutive waypoints q_t and q_{t+1}
+/// and carries its gradient with respect to each: a collision row at the configuration
+/// (1 - s) q_t + s q_{t+1} ([`ConstraintRows::push`]), or a row on the segment itself such as
+/// a velocity limit on q_{t+1} - q_t ([`ConstraintRows::push_segment`]).
 #[derive(Debug, Clone, Default)]
 pub struct ConstraintRows {
     dof: usize,
     values: Vec<f64>,
     waypoints: Vec<usize>,
-    blends: Vec<f64>,
+    /// 2 dof per row: the gradient with respect to q_t, then to q_{t+1}.
     gradients: Vec<f64>,
 }
 
@@ -68,7 +69,6 @@ impl ConstraintRows {
     pub fn clear(&mut self) {
         self.values.clear();
         self.waypoints.clear();
-        self.blends.clear();
         self.gradients.clear();
     }
 
@@ -78,8 +78,20 @@ impl ConstraintRows {
         debug_assert_eq!(gradient.len(), self.dof);
         self.values.push(value);
         self.waypoints.push(waypoint);
-        self.blends.push(blend);
-        self.gradients.extend_from_slice(gradient);
+        let (near, far) = (1.0 - blend, blend);
+        self.gradients.extend(gradient.iter().map(|g| near * g));
+        self.gradients.extend(gradient.iter().map(|g| far * g));
+    }
+
+    /// Adds the row g = `value` on the segment from waypoint `waypoint` to the next, with
+    /// gradients `at_start` and `at_end` (dof values each) with respect to its two ends.
+    pub fn push_segment(&mut self, value: f64, waypoint: usize, at_start: &[f64], at_end: &[f64]) {
+        debug_assert_eq!(at_start.len(), self.dof);
+        debug_assert_eq!(at_end.len(), self.dof);
+        self.values.push(value);
+        self.waypoints.push(waypoint);
+        self.gradients.extend_from_slice(at_start);
+        self.gradients.extend_from_slice(at_end);
     }
 
     /// The number of rows.
@@ -92,14 +104,34 @@ impl ConstraintRows {
         self.values.is_empty()
     }
 
-    /// Row `i`: its value, waypoint, blend and gradient.
-    pub fn row(&self, i: usize) -> (f64, usize, f64, &[f64]) {
-        (
-            self.values[i],
-            self.waypoints[i],
-            self.blends[i],
-            &self.gradients[i * self.dof..(i + 1) * self.dof],
-        )
+    /// Row `i`: its value, its segment's first waypoint t, and its gradients with respect to
+    /// q_t and q_{t+1}.
+    pub fn row(&self, i: usize) -> (f64, usize, &[f64], &[f64]) {
+        let block = &self.gradients[2 * i * self.dof..2 * (i + 1) * self.dof];
+        let (at_start, at_end) = block.split_at(self.dof);
+        (self.values[i], self.waypoints[i], at_start, at_end)
+    }
+
+    /// The variables row `i` touches (those of `layout`, skipping fixed waypoints and the
+    /// end of a row that does not depend on it) with its gradient on each.
+    pub(crate) fn terms(
+        &self,
+        layout: crate::solver::Layout,
+        i: usize,
+        out: &mut Vec<(usize, f64)>,
+    ) {
+        out.clear();
+        let (_, t, at_start, at_end) = self.row(i);
+        for (waypoint, gradient) in [(t, at_start), (t + 1, at_end)] {
+            if gradient.iter().all(|&g| g == 0.0) {
+                continue;
+            }
+            for (j, &g) in gradient.iter().enumerate() {
+                if let Some(v) = layout.variable(waypoint, j) {
+                    out.push((v, g));
+                }
+            }
+        }
     }
 
     /// The smallest value, or +infinity without rows.

@@ -5,7 +5,8 @@
 //! ([`FeatureSet::from_scene`]). The `efficiency` feature is E itself, so its weight is folded
 //! into lambda, whose curvature the solvers use exactly. Constraints: every link capsule keeps
 //! `margin` of signed distance from every solid box (table, solid objects), at every waypoint
-//! and at `collision_substeps - 1` evenly spaced configurations between waypoints.
+//! and at `collision_substeps - 1` evenly spaced configurations between waypoints. With a
+//! `duration`, every joint's velocity limit bounds its change over each segment.
 
 use std::sync::{Arc, Mutex};
 
@@ -49,6 +50,21 @@ pub enum TaskError {
         /// Their sum.
         total: f64,
     },
+    /// A duration too short for a joint to get from the start to the goal within its limit.
+    #[error(
+        "joint '{joint}' must move {distance:.4} rad from the start to the goal, which takes at least {:.3} s at its velocity limit of {limit} rad/s; the duration {duration} s is too short",
+        distance / limit
+    )]
+    TooFast {
+        /// The joint.
+        joint: String,
+        /// |goal - start| of the joint.
+        distance: f64,
+        /// The requested duration.
+        duration: f64,
+        /// Its velocity limit.
+        limit: f64,
+    },
     /// A setting out of range.
     #[error("{what} is {value}, expected {expected}")]
     Setting {
@@ -72,6 +88,10 @@ pub struct TaskSettings {
     pub margin: f64,
     /// Collision checks per segment (1 = at the waypoints only). Default 4.
     pub collision_substeps: usize,
+    /// The trajectory's duration in seconds, waypoints evenly spaced in time. When given,
+    /// every joint with a velocity limit v keeps |q_{t+1} - q_t| <= v duration / (n - 1).
+    /// Default none: no velocity limits (the paper's trajectories carry no timing).
+    pub duration: Option<f64>,
     /// The solver.
     pub planner: Settings,
 }
@@ -82,6 +102,7 @@ impl Default for TaskSettings {
             smoothness: 1.0,
             margin: 0.02,
             collision_substeps: 4,
+            duration: None,
             planner: Settings::default(),
         }
     }
@@ -116,6 +137,29 @@ impl RobotTask {
                 value: 0.0,
                 expected: "an integer >= 1",
             });
+        }
+        if let Some(duration) = settings.duration {
+            if !(duration.is_finite() && duration > 0.0) {
+                return Err(TaskError::Setting {
+                    what: "duration",
+                    value: duration,
+                    expected: "a finite number of seconds > 0",
+                });
+            }
+            // No path covers a joint's distance faster than at its limit the whole way.
+            for (j, joint) in robot.joints().iter().enumerate() {
+                let distance = (scene.goal()[j] - scene.start()[j]).abs();
+                if let Some(limit) = joint.velocity_limit
+                    && distance > limit * duration
+                {
+                    return Err(TaskError::TooFast {
+                        joint: joint.name.clone(),
+                        distance,
+                        duration,
+                        limit,
+                    });
+                }
+            }
         }
         let features = FeatureSet::from_scene(Arc::clone(&robot), &scene);
         let (lower, upper) = robot
@@ -239,6 +283,43 @@ impl RobotProblem<'_> {
     }
 }
 
+impl RobotProblem<'_> {
+    /// v_j dt -/+ (q_{t+1,j} - q_{t,j}) >= 0 for every segment and limited joint j, the rows
+    /// within `horizon` of activity.
+    fn velocity_rows(
+        &self,
+        xi: &Trajectory,
+        duration: f64,
+        horizon: f64,
+        rows: &mut ConstraintRows,
+    ) {
+        let dof = xi.dof();
+        let dt = duration / (xi.len() - 1) as f64;
+        let mut at_start = vec![0.0; dof];
+        let mut at_end = vec![0.0; dof];
+        for t in 0..xi.len() - 1 {
+            let (a, b) = (xi.waypoint(t), xi.waypoint(t + 1));
+            for (j, joint) in self.task.robot.joints().iter().enumerate() {
+                let Some(limit) = joint.velocity_limit else {
+                    continue;
+                };
+                let step = b[j] - a[j];
+                // sign +1: the bound on moving forward; -1: backward.
+                for sign in [1.0, -1.0] {
+                    let value = limit * dt - sign * step;
+                    if value < horizon {
+                        at_start[j] = sign;
+                        at_end[j] = -sign;
+                        rows.push_segment(value, t, &at_start, &at_end);
+                        at_start[j] = 0.0;
+                        at_end[j] = 0.0;
+                    }
+                }
+            }
+        }
+    }
+}
+
 impl Problem for RobotProblem<'_> {
     fn dof(&self) -> usize {
         self.task.robot.dof()
@@ -345,6 +426,9 @@ impl Problem for RobotProblem<'_> {
                 }
             }
         });
+        if let Some(duration) = task.settings.duration {
+            self.velocity_rows(xi, duration, horizon, rows);
+        }
     }
 
     fn check_endpoint(&self, q: &[f64]) -> Result<(), String> {

@@ -1,5 +1,5 @@
 //! The planner on its benchmark set (experiments/planning.toml): the default planner (the
-//! straight line and two via-point seeds) against the best plan found by long multi-start runs of both
+//! straight line and three via-point seeds) against the best plan found by long multi-start runs of both
 //! solvers; never a violated limit or margin; reported costs equal recomputed costs.
 
 use amend_plan::{

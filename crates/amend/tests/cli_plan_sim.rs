@@ -90,7 +90,12 @@ fn plans_the_study_task_and_writes_json() {
 #[test]
 fn plan_refuses_bad_input() {
     let scene = repo("scenes/study_wide.toml");
-    let cases: [(&[&str], &[&str]); 7] = [
+    let cases: [(&[&str], &[&str]); 9] = [
+        (
+            &["--duration", "1"],
+            &["must move", "the duration 1 s is too short"],
+        ),
+        (&["--duration", "0"], &["duration is 0", "seconds > 0"]),
         (&["--weights", "tabel=1"], &["tabel", "table"]),
         (
             &["--weights", "table=nan"],

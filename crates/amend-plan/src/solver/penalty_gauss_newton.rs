@@ -60,25 +60,15 @@ fn model<P: Problem + ?Sized>(
             }
         }
     }
-    // Each penalised row touches the configuration (1 - s) q_t + s q_{t+1}.
+    // Each penalised row touches the variables of q_t and q_{t+1}.
     let mut touched: Vec<(usize, f64)> = Vec::with_capacity(2 * dof);
     for i in 0..e.rows.len() {
-        let (g, t, s, grad) = e.rows.row(i);
+        let (g, ..) = e.rows.row(i);
         if g >= buffer {
             continue;
         }
         let residual = buffer - g;
-        touched.clear();
-        for (waypoint, share) in [(t, 1.0 - s), (t + 1, s)] {
-            if share == 0.0 {
-                continue;
-            }
-            for (j, &dg) in grad.iter().enumerate() {
-                if let Some(v) = layout.variable(waypoint, j) {
-                    touched.push((v, share * dg));
-                }
-            }
-        }
+        e.rows.terms(layout, i, &mut touched);
         for (a, &(va, da)) in touched.iter().enumerate() {
             gradient[va] -= mu * residual * da;
             for &(vb, db) in &touched[..=a] {

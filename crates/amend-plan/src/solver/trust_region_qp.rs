@@ -34,18 +34,8 @@ fn l1_merit(e: &Evaluation, mu: f64) -> f64 {
 
 /// The variables a row touches and the coefficients of its linearisation on them.
 fn row_terms(layout: Layout, rows: &ConstraintRows, i: usize) -> Vec<(usize, f64)> {
-    let (_, t, s, grad) = rows.row(i);
     let mut terms = Vec::with_capacity(2 * layout.dof);
-    for (waypoint, share) in [(t, 1.0 - s), (t + 1, s)] {
-        if share == 0.0 {
-            continue;
-        }
-        for (j, &dg) in grad.iter().enumerate() {
-            if let Some(v) = layout.variable(waypoint, j) {
-                terms.push((v, share * dg));
-            }
-        }
-    }
+    rows.terms(layout, i, &mut terms);
     terms
 }
 

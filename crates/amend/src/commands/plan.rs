@@ -60,6 +60,11 @@ pub struct Args {
     #[arg(long, default_value_t = 0.02)]
     margin: f64,
 
+    /// The trajectory's duration in seconds: bounds every joint's speed by its URDF velocity
+    /// limit, |q_{t+1} - q_t| <= v duration / (n - 1). Without it, no velocity limits.
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+
     /// Write the trajectory here (JSON) as well.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -117,6 +122,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut settings = TaskSettings {
         smoothness: args.smoothness,
         margin: args.margin,
+        duration: args.duration,
         ..TaskSettings::default()
     };
     settings.planner.method = match args.method {

@@ -21,7 +21,7 @@ use crate::timing::{Measurement, measure};
 ///
 /// The study task: the JACO2 in scenes/study_wide.toml with its three preferred features
 /// (table, over_table, laptop), planned from the straight line, one thread. Then every problem
-/// of experiments/planning.toml with the default planner (straight line plus two via-point
+/// of experiments/planning.toml with the default planner (straight line plus three via-point
 /// seeds) under each solver: time, iterations and cost side by side. Takes about a minute.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -157,7 +157,11 @@ pub fn run(args: Args) -> Result<()> {
             g.status
         ));
     }
-    text.push_str(&format!("\nbenchmark set: {} problems, default planner (straight line + 2 via-point seeds), n = {WAYPOINTS}\n", problems.len()));
+    text.push_str(&format!(
+        "\nbenchmark set: {} problems, default planner (straight line + {} via-point seeds), n = {WAYPOINTS}\n",
+        problems.len(),
+        amend_plan::DEFAULT_RESTARTS
+    ));
     let (mut faster, mut cheaper, mut costlier) = (0, 0, 0);
     let mut totals = [0.0f64; 2];
     let mut failures = [0usize; 2];
