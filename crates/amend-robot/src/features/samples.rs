@@ -20,6 +20,9 @@ pub struct TipSamples {
     positions: Vec<Vector3<f64>>,
     rotations: Vec<Matrix3<f64>>,
     jacobians: Vec<f64>,
+    /// Each sample's segment t and position alpha along it, computed once per trajectory
+    /// (every feature reads them; dividing per feature and sample was measurable).
+    segments: Vec<(usize, f64)>,
     with_jacobians: bool,
     q: Vec<f64>,
 }
@@ -33,6 +36,7 @@ impl TipSamples {
             positions: Vec::new(),
             rotations: Vec::new(),
             jacobians: Vec::new(),
+            segments: Vec::new(),
             with_jacobians: false,
             q: vec![0.0; robot.dof()],
         }
@@ -51,8 +55,13 @@ impl TipSamples {
         if with_jacobians {
             self.jacobians.resize(count * 6 * dof, 0.0);
         }
+        self.segments.clear();
+        self.segments.extend((0..count).map(|k| {
+            let t = (k / m).min(n - 2);
+            (t, (k - t * m) as f64 / m as f64)
+        }));
         for k in 0..count {
-            let (t, alpha) = self.segment(k);
+            let (t, alpha) = self.segments[k];
             let q = if alpha == 0.0 {
                 &waypoints[t * dof..(t + 1) * dof]
             } else {
@@ -101,9 +110,7 @@ impl TipSamples {
 
     /// Sample `k`'s segment t and position alpha in [0, 1] along it.
     pub fn segment(&self, k: usize) -> (usize, f64) {
-        let m = self.substeps;
-        let t = (k / m).min(self.n - 2);
-        (t, (k - t * m) as f64 / m as f64)
+        self.segments[k]
     }
 
     /// Sample `k`'s trapezoid weight.
@@ -155,7 +162,7 @@ impl TipSamples {
             if dp == Vector3::zeros() && (!ANGULAR || da == Vector3::zeros()) {
                 continue;
             }
-            let (t, alpha) = self.segment(k);
+            let (t, alpha) = self.segments[k];
             let jac = &self.jacobians[k * 6 * dof..(k + 1) * 6 * dof];
             // d(value)/dq at the sample, spread over the segment's two ends.
             let per_joint = jac.chunks_exact(6).map(|col| {
