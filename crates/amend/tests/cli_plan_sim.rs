@@ -90,34 +90,34 @@ fn plans_the_study_task_and_writes_json() {
 #[test]
 fn plan_refuses_bad_input() {
     let scene = repo("scenes/study_wide.toml");
-    refused(
-        &["plan", "--scene", &scene, "--weights", "tabel=1"],
-        &["tabel", "table"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "table=nan"],
-        &["weight of table is NaN", "finite"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "table=inf"],
-        &["weight of table is inf"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "table"],
-        &["'table' is not of the form name=value"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "table=high"],
-        &["'high', expected a number"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--waypoints", "2"],
-        &["at least 3 waypoints", "got 2"],
-    );
-    refused(
-        &["plan", "--scene", &scene, "--weights", "efficiency=-3"],
-        &["efficiency weight -3", "expected a total > 0"],
-    );
+    let cases: [(&[&str], &[&str]); 9] = [
+        (
+            &["--duration", "1"],
+            &["must move", "the duration 1 s is too short"],
+        ),
+        (&["--duration", "0"], &["duration is 0", "seconds > 0"]),
+        (&["--weights", "tabel=1"], &["tabel", "table"]),
+        (
+            &["--weights", "table=nan"],
+            &["weight of table is NaN", "finite"],
+        ),
+        (&["--weights", "table=inf"], &["weight of table is inf"]),
+        (
+            &["--weights", "table"],
+            &["'table' is not of the form name=value"],
+        ),
+        (&["--weights", "table=high"], &["'high', expected a number"]),
+        (&["--waypoints", "2"], &["at least 3 waypoints", "got 2"]),
+        (
+            &["--weights", "efficiency=-3"],
+            &["efficiency weight -3", "expected a total > 0"],
+        ),
+    ];
+    for (extra, needles) in cases {
+        let mut args = vec!["plan", "--scene", &scene];
+        args.extend_from_slice(extra);
+        refused(&args, needles);
+    }
     refused(
         &["plan", "--scene", "/no/such/scene.toml"],
         &["/no/such/scene.toml"],
@@ -190,11 +190,21 @@ fn sim_refuses_bad_input() {
         &["sim", "--config", config.to_str().unwrap()],
         &["environments is 0", "positive"],
     );
-    std::fs::write(&config, "types = []\n").unwrap();
-    refused(
-        &["sim", "--config", config.to_str().unwrap()],
-        &["types is []"],
-    );
+    // Empty grids, an empty norm list, a reversed beta range, a field of the wrong type.
+    let cases = [
+        ("types = []\n", "types is []"),
+        ("norms = []\n", "expected a non-empty list of norms"),
+        ("[tuning]\nbeta_count = 0\n", "tuning.beta_count is 0"),
+        (
+            "[tuning]\nbeta_min = 10.0\nbeta_max = 1.0\n",
+            "expected 0 < beta_min <= beta_max",
+        ),
+        ("seed = \"x\"\n", "line 1, column 8"),
+    ];
+    for (text, needle) in cases {
+        std::fs::write(&config, text).unwrap();
+        refused(&["sim", "--config", config.to_str().unwrap()], &[needle]);
+    }
     refused(
         &[
             "sim",

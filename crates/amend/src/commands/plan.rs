@@ -60,6 +60,11 @@ pub struct Args {
     #[arg(long, default_value_t = 0.02)]
     margin: f64,
 
+    /// The trajectory's duration in seconds: bounds every joint's speed by its URDF velocity
+    /// limit, |q_{t+1} - q_t| <= v duration / (n - 1). Without it, no velocity limits.
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+
     /// Write the trajectory here (JSON) as well.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -117,6 +122,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut settings = TaskSettings {
         smoothness: args.smoothness,
         margin: args.margin,
+        duration: args.duration,
         ..TaskSettings::default()
     };
     settings.planner.method = match args.method {
@@ -196,10 +202,15 @@ pub fn run(args: Args) -> Result<()> {
         for (name, value) in &solution.cost.terms {
             out.push_str(&format!("  {name:<18} {value:>12.6}\n"));
         }
-        out.push_str(&format!(
-            "closest approach to a solid box, beyond the margin: {:.4} m\n",
-            solution.min_constraint
-        ));
+        // Infinite when the broad phase found no capsule near any solid box.
+        if solution.min_constraint.is_finite() {
+            out.push_str(&format!(
+                "closest approach to a solid box, beyond the margin: {:.4} m\n",
+                solution.min_constraint
+            ));
+        } else {
+            out.push_str("closest approach to a solid box: no part of the arm comes near one\n");
+        }
         if args.out.is_none() {
             out.push_str(&format!(
                 "trajectory: {}\n",
