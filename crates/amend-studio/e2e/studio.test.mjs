@@ -260,7 +260,6 @@ async function main() {
     await idle(page, "correct");
     const rated = await state(page);
     check(rated.iteration === 1, "the study counted one correction");
-    await shot(page, "studio-study-correct.png");
 
     // ---- kill the server mid-session, start it again, resume ------------------------------
     await kill(server);
