@@ -5,7 +5,7 @@
 //! database and against `amend extrapolate` on the same plan and correction.
 //!
 //! Needs Chromium at /usr/bin/chromium (or $CHROMIUM) and `npm ci` in crates/amend-studio/e2e;
-//! `.ci/run` installs both. Set AMEND_E2E=0 to skip it. AMEND_SCREENSHOTS=DIR keeps the
+//! `scripts/test` (and so `.ci/run`) installs both. Set AMEND_E2E=0 to skip it. AMEND_SCREENSHOTS=DIR keeps the
 //! page's screenshots (docs/img holds the ones in the docs).
 
 use std::path::{Path, PathBuf};
@@ -149,13 +149,13 @@ fn the_studio_in_a_real_browser() {
     let e2e = Path::new(env!("CARGO_MANIFEST_DIR")).join("../amend-studio/e2e");
     assert!(
         e2e.join("node_modules/playwright-core").is_dir(),
-        "the browser test needs its driver: run `npm ci` in {} (.ci/run does), or set AMEND_E2E=0 to skip it",
+        "the browser test needs its driver: run `npm ci` in {} (scripts/test does), or set AMEND_E2E=0 to skip it",
         e2e.display()
     );
     let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
     assert!(
         Path::new(&chromium).exists(),
-        "the browser test needs Chromium at {chromium} (apt-get install chromium; .ci/run does), or set AMEND_E2E=0 to skip it"
+        "the browser test needs Chromium at {chromium} (apt-get install chromium; scripts/test does), or set AMEND_E2E=0 to skip it"
     );
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("result.json");
