@@ -106,12 +106,6 @@ impl<T: Real> BandCholesky<T> {
         Ok(Self { rows, inv_diag })
     }
 
-    /// The order m of the factored matrix.
-    #[cfg(test)]
-    pub fn size(&self) -> usize {
-        self.rows.len()
-    }
-
     /// Solves A x = rhs in place.
     pub fn solve_in_place<const B: usize>(&self, x: &mut [T]) {
         self.solve_from::<B>(0, x);

@@ -152,8 +152,8 @@ pub fn exact_sq_norm(a: &[Vec<Q>], v: &[Vec<f64>]) -> Q {
     let n = a.len();
     let dof = v[0].len();
     let mut total = q(0.0);
-    for j in 0..dof {
-        let col: Vec<Q> = (0..n).map(|t| q(v[t][j])).collect();
+    let columns = (0..dof).map(|j| v.iter().map(|w| q(w[j])).collect::<Vec<Q>>());
+    for col in columns {
         for i in 0..n {
             if col[i].is_zero() {
                 continue;
