@@ -16,7 +16,7 @@ use crate::timing::{Measurement, measure};
 /// For n = 21, 41, 101, 501 waypoints of 7 joints, one correction at waypoint n/3. Baseline:
 /// the paper's closed form evaluated densely per call, xibar = xi + G[:, S] G[S, S]^-1 d_S with
 /// G = A^-1 as an n x n matrix (metric norms: Cholesky inverse of A, A itself precomputed;
-/// kernel norms: the n x n kernel evaluated). Single-threaded. Takes about 20 seconds.
+/// kernel norms: the n x n kernel evaluated). Single-threaded. Takes about 15 seconds.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Print JSON instead of a table.

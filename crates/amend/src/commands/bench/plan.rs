@@ -22,7 +22,7 @@ use crate::timing::{Measurement, measure};
 /// The study task: the JACO2 in scenes/study_wide.toml with its three preferred features
 /// (table, over_table, laptop), planned from the straight line, one thread. Then every problem
 /// of experiments/planning.toml with the default planner (straight line plus three via-point
-/// seeds) under each solver: time, iterations and cost side by side. Takes about a minute.
+/// seeds) under each solver: time, iterations and cost side by side. Takes about 15 seconds.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Print JSON instead of tables.

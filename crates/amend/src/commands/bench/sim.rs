@@ -12,8 +12,8 @@ use crate::machine::Machine;
 
 /// Time a simulation study end to end, on all cores and on one.
 ///
-/// Runs the chosen profile (quick by default; `--profile paper` for the full study, about three
-/// minutes on two cores) into a temporary directory twice: on a pool of all cores, then on one
+/// Runs the chosen profile (quick by default; `--profile paper` for the full study, about a
+/// minute on two cores) into a temporary directory twice: on a pool of all cores, then on one
 /// thread (the baseline, skipped with --no-baseline). Reports wall time, plans per second, the
 /// share of the busy time spent planning, and the speed-up.
 #[derive(Debug, clap::Args)]
