@@ -157,12 +157,15 @@ mod tests {
             let xs: [f64; 8] = std::array::from_fn(|_| rng.random_range(-50.0..50.0));
             let (s, c) = sin_cos_8(&xs);
             #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                #[target_feature(enable = "avx2")]
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // As the kinematics' AVX2 backend compiles it.
+                #[target_feature(enable = "avx2,fma")]
                 fn with_avx2(xs: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
                     sin_cos_8(xs)
                 }
-                // SAFETY: AVX2 is available, checked just above.
+                // SAFETY: AVX2 and FMA are available, checked just above.
                 assert_eq!((s, c), unsafe { with_avx2(&xs) });
             }
             for i in 0..8 {

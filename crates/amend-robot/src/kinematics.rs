@@ -4,6 +4,7 @@
 //! rotational joint one `sin_cos`, the precomputed Rodrigues terms of [`ChainStep`] and one
 //! 3 x 3 product. Nothing allocates after the buffers are made.
 
+use arrayvec::ArrayVec;
 pub use nalgebra::IsometryMatrix3;
 use nalgebra::{Isometry, Matrix3, Matrix6xX, Rotation3, Translation3, Vector3};
 
@@ -96,6 +97,84 @@ fn check_size(what: &'static str, len: usize, expected: usize) -> Result<()> {
     }
 }
 
+/// Joints are walked in chunks of this many, with their sines and cosines computed together.
+const CHUNK: usize = 8;
+
+/// The angles of a chunk of up to 8 joints as 8 lanes, and the lane of each joint: for 4 to 8
+/// joints, the first four and the last four (overlapping when fewer than 8), each read with one
+/// fixed-size load straight from `values`; fewer than 4 are padded with zeros.
+///
+/// Why not a zero-padded copy: a copy of a run-time length is a `memcpy` call, and reading its
+/// result back as vectors stalls on store forwarding.
+#[inline(always)]
+fn chunk_lanes(values: &[f64]) -> ([f64; CHUNK], impl Fn(usize) -> usize) {
+    let n = values.len();
+    let mut lanes = [0.0; CHUNK];
+    let shift = if (4..=CHUNK).contains(&n) {
+        let head: [f64; 4] = values[..4].try_into().expect("four values");
+        let tail: [f64; 4] = values[n - 4..].try_into().expect("four values");
+        lanes = [
+            head[0], head[1], head[2], head[3], tail[0], tail[1], tail[2], tail[3],
+        ];
+        CHUNK - n
+    } else {
+        for (lane, value) in lanes.iter_mut().zip(values) {
+            *lane = *value;
+        }
+        0
+    };
+    (lanes, move |k: usize| if k < 4 { k } else { k + shift })
+}
+
+/// Writes column `j` of a 6 x `dof` column-major Jacobian of the point `tip`: (z x (tip - o),
+/// z) for a rotational joint with world axis z through o, (z, 0) for a prismatic one, as
+/// [`Robot::jacobian`] computes them.
+///
+/// Columns must be written in order: every column but the last is written as two overlapping
+/// four-lane stores, the second of which writes one value into column j + 1.
+#[inline(always)]
+fn write_jacobian_column<L: Lanes>(
+    out: &mut [f64],
+    j: usize,
+    dof: usize,
+    rotational: bool,
+    axis: L,
+    origin: L,
+    tip: L,
+) {
+    let (linear, angular) = if rotational {
+        (axis.cross(tip - origin), axis)
+    } else {
+        (axis, L::from_vector(&Vector3::zeros()))
+    };
+    let column = 6 * j;
+    if j + 1 < dof {
+        out[column..column + 4].copy_from_slice(&linear.array());
+        out[column + 3..column + 7].copy_from_slice(&angular.array());
+    } else {
+        out[column..column + 3].copy_from_slice(linear.vector().as_slice());
+        out[column + 3..column + 6].copy_from_slice(angular.vector().as_slice());
+    }
+}
+
+/// `start + r t` for rotation columns `r`, in fused steps.
+#[inline(always)]
+fn affine<L: Lanes>(start: L, r: &[L; 3], t: &Vector3<f64>) -> L {
+    r[2].mul_add(t.z, r[1].mul_add(t.y, r[0].mul_add(t.x, start)))
+}
+
+/// The columns of `r m` for rotation columns `r`.
+#[inline(always)]
+fn rotate<L: Lanes>(r: &[L; 3], m: &Matrix3<f64>) -> [L; 3] {
+    // No closures or `array::map` here: they are not inlined into the AVX2 functions.
+    let zero = L::from_vector(&Vector3::zeros());
+    [
+        affine(zero, r, &Vector3::new(m[(0, 0)], m[(1, 0)], m[(2, 0)])),
+        affine(zero, r, &Vector3::new(m[(0, 1)], m[(1, 1)], m[(2, 1)])),
+        affine(zero, r, &Vector3::new(m[(0, 2)], m[(1, 2)], m[(2, 2)])),
+    ]
+}
+
 /// The isometry of rotation columns `r` and position `p`.
 #[inline(always)]
 fn isometry<L: Lanes>(r: &[L; 3], p: L) -> IsometryMatrix3<f64> {
@@ -132,31 +211,23 @@ impl Robot {
         q: &[f64],
         mut visit: impl FnMut(usize, &[L; 3], L, L),
     ) -> ([L; 3], L) {
-        // Sines and cosines first, in a loop of independent iterations that pipelines well.
-        const CHUNK: usize = 8;
         let mut r = [Vector3::x(), Vector3::y(), Vector3::z()].map(|v| L::from_vector(&v));
         let mut p = L::from_vector(&Vector3::zeros());
-        // Column j of r m: sum_k r_k m_kj.
-        let product = |r: &[L; 3], m: &Matrix3<f64>| {
-            let column = |j: usize| r[0] * m[(0, j)] + r[1] * m[(1, j)] + r[2] * m[(2, j)];
-            [column(0), column(1), column(2)]
-        };
-        let apply = |r: &[L; 3], t: &Vector3<f64>| r[0] * t.x + r[1] * t.y + r[2] * t.z;
-        for (chunk, (steps, values)) in self.steps.chunks(CHUNK).zip(q.chunks(CHUNK)).enumerate() {
-            // A `memcpy` call, which is cheaper here than a copy lane by lane of a run-time
-            // count (a chain of compares and scalar moves).
-            let mut angles = [0.0; CHUNK];
-            angles[..values.len()].copy_from_slice(values);
+        let zero = L::from_vector(&Vector3::zeros());
+        let chunks = self.steps.chunks(CHUNK).zip(q.chunks(CHUNK));
+        for (chunk, (steps, values)) in chunks.enumerate() {
+            // Sines and cosines first, eight at a time.
+            let (angles, lane) = chunk_lanes(values);
             let (sines, cosines) = sin_cos_8(&angles);
             for (k, (step, &value)) in steps.iter().zip(values).enumerate() {
-                p = p + apply(&r, &step.origin.translation);
-                let (s, c) = (sines[k], cosines[k]);
+                p = affine(p, &r, &step.origin.translation);
+                let (s, c) = (sines[lane(k)], cosines[lane(k)]);
                 let axis;
                 if let Some([(i0, s0), (i1, s1), (_, s2)]) = step.z_permutation {
                     // r R_o has columns b_j = sign_j * r[:, index_j]; R_o Rot_z(theta) then gives
-                    // (c b0 + s b1, c b1 - s b0, b2). A match on
-                    // the permutation keeps the columns in registers (indexing would store
-                    // them to memory and load them back).
+                    // (c b0 + s b1, c b1 - s b0, b2). A match on the permutation keeps the
+                    // columns in registers (indexing would store them to memory and load them
+                    // back).
                     let [r0, r1, r2] = r;
                     let (a0, a1, a2) = match (i0, i1) {
                         (0, 1) => (r0, r1, r2),
@@ -170,22 +241,22 @@ impl Robot {
                     // from memory instead of being multiplied and broadcast per term.
                     let (b0, b1) = (a0 * s0, a1 * s1);
                     axis = a2 * s2;
-                    r = [b0 * c + b1 * s, b1 * c - b0 * s, axis];
+                    r = [b0.mul_add(c, b1 * s), b1.mul_add(c, b0 * -s), axis];
                 } else {
-                    axis = apply(&r, &step.axis_in_parent);
+                    axis = affine(zero, &r, &step.axis_in_parent);
                     let m = if step.rotational {
                         step.p0 + step.p1 * c + step.p2 * s
                     } else {
-                        p = p + axis * value;
+                        p = axis.mul_add(value, p);
                         step.origin.rotation
                     };
-                    r = product(&r, &m);
+                    r = rotate(&r, &m);
                 }
                 visit(chunk * CHUNK + k, &r, p, axis);
             }
         }
         let tip = &self.tip_offset;
-        (product(&r, &tip.rotation), p + apply(&r, &tip.translation))
+        (rotate(&r, &tip.rotation), affine(p, &r, &tip.translation))
     }
 
     /// Forward kinematics: the world pose of every link and the tip at `q`, into `frames`.
@@ -217,7 +288,7 @@ impl Robot {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     fn fk_avx2(&self, q: &[f64], frames: &mut Frames) {
         self.fk_lanes::<Avx2>(q, frames)
     }
@@ -247,7 +318,7 @@ impl Robot {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     fn tip_pose_avx2(&self, q: &[f64]) -> IsometryMatrix3<f64> {
         self.tip_pose_lanes::<Avx2>(q)
     }
@@ -262,10 +333,10 @@ impl Robot {
     /// gives) into `jacobian`, without the other links' frames: what task features need at
     /// each sample of a path.
     ///
-    /// Faster than [`Robot::forward_kinematics`] plus [`Robot::tip_jacobian`]: a rotational
-    /// joint's column z x (p_tip - o) is computed as z x p_tip - z x o, with z x o taken
-    /// during the walk while z and o are in registers. Agrees with the two-step result to
-    /// rounding (tested to 1e-14).
+    /// Faster than [`Robot::forward_kinematics`] plus [`Robot::tip_jacobian`], with the same
+    /// answer bit for bit (tested): the walk keeps each joint's world axis and origin in
+    /// vector-sized slots on the stack instead of building every link's pose, and the columns
+    /// are written once the tip is known.
     pub fn tip_pose_and_jacobian(
         &self,
         q: &[f64],
@@ -290,7 +361,7 @@ impl Robot {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     fn tip_pose_and_jacobian_avx2(&self, q: &[f64], out: &mut [f64]) -> IsometryMatrix3<f64> {
         self.tip_pose_and_jacobian_lanes::<Avx2>(q, out)
     }
@@ -301,26 +372,23 @@ impl Robot {
         q: &[f64],
         out: &mut [f64],
     ) -> IsometryMatrix3<f64> {
-        // First pass: (z x o, z) for a rotational joint, (z, 0) for a prismatic one.
-        let mut walk_columns = out.chunks_exact_mut(6).zip(&self.steps);
-        let (r, tip) = self.walk::<L>(q, |_, _, origin, axis| {
-            let (column, step) = walk_columns.next().expect("one column per joint");
-            let (linear, angular) = column.split_at_mut(3);
-            if step.rotational {
-                linear.copy_from_slice(axis.cross(origin).vector().as_slice());
-                angular.copy_from_slice(axis.vector().as_slice());
-            } else {
-                linear.copy_from_slice(axis.vector().as_slice());
-                angular.fill(0.0);
-            }
-        });
-        // Second pass, with the tip known: z x p_tip - z x o.
-        let columns = out.chunks_exact_mut(6).zip(&self.steps);
-        for (column, _) in columns.filter(|(_, step)| step.rotational) {
-            let (linear, angular) = column.split_at_mut(3);
-            let z = L::from_slice(angular);
-            let v = z.cross(tip) - L::from_slice(linear);
-            linear.copy_from_slice(v.vector().as_slice());
+        let dof = self.dof();
+        // Room for every joint of all but unusually long chains. (An `ArrayVec` is not
+        // initialised when made; zeroing a plain array costs more than this function saves.)
+        const STASH: usize = 16;
+        if dof > STASH {
+            // Walk once for the tip, then again writing each column as its joint is reached.
+            let (_, tip) = self.walk::<L>(q, |_, _, _, _| {});
+            let (r, tip) = self.walk::<L>(q, |j, _, origin, axis| {
+                let rotational = self.steps[j].rotational;
+                write_jacobian_column(out, j, dof, rotational, axis, origin, tip);
+            });
+            return isometry(&r, tip);
+        }
+        let mut stash = ArrayVec::<(L, L), STASH>::new();
+        let (r, tip) = self.walk::<L>(q, |_, _, origin, axis| stash.push((axis, origin)));
+        for (j, (&(axis, origin), step)) in stash.iter().zip(&self.steps).enumerate() {
+            write_jacobian_column(out, j, dof, step.rotational, axis, origin, tip);
         }
         isometry(&r, tip)
     }
@@ -431,11 +499,13 @@ mod tests {
         all
     }
 
-    /// The AVX2 backend (where this CPU has it) gives the portable one's answers bit for bit.
+    /// The AVX2 backend (where this CPU has AVX2 and FMA) gives the portable one's answers
+    /// bit for bit.
     #[test]
     fn both_backends_agree_bit_for_bit() {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
             let mut rng = ChaCha8Rng::seed_from_u64(21);
             for robot in robots() {
                 let (mut a, mut b) = (robot.frames(), robot.frames());
@@ -446,7 +516,7 @@ mod tests {
                         .map(|_| rng.random_range(-7.0..7.0))
                         .collect();
                     robot.fk_lanes::<Portable>(&q, &mut a);
-                    // SAFETY: AVX2 is available, checked above.
+                    // SAFETY: AVX2 and FMA are available, checked above.
                     unsafe { robot.fk_avx2(&q, &mut b) };
                     assert_eq!(a.poses, b.poses);
                     assert_eq!(a.axes, b.axes);
@@ -458,6 +528,6 @@ mod tests {
             }
             return;
         }
-        eprintln!("no AVX2 on this CPU: only the portable backend runs");
+        eprintln!("no AVX2 and FMA on this CPU: only the portable backend runs");
     }
 }

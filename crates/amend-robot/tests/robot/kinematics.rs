@@ -94,7 +94,7 @@ fn tip_pose_and_jacobian_agree_with_k() {
 }
 
 #[test]
-fn fused_tip_pose_and_jacobian_agree_with_k_and_the_two_step_path() {
+fn fused_tip_pose_and_jacobian_agree_with_k_and_with_the_two_step_path_bit_for_bit() {
     let mut rng = ChaCha8Rng::seed_from_u64(13);
     for (path, tip, robot) in robots() {
         let arm = k_chain(&path, &tip);
@@ -113,21 +113,87 @@ fn fused_tip_pose_and_jacobian_agree_with_k_and_the_two_step_path() {
             assert_same_pose(&path, &pose, &theirs);
             // The same walk gives the same pose, bit for bit.
             assert_eq!(&pose, frames.tip(), "{}", path.display());
+            assert_eq!(fused, two_step, "{}", path.display());
             for r in 0..6 {
                 for c in 0..robot.dof() {
                     let d = fused[(r, c)] - their_j[(r, c)];
                     assert!(d.abs() < TOL, "{}: J[{r}][{c}] off by {d}", path.display());
-                    // z x p - z x o against z x (p - o): rounding only.
-                    let d = fused[(r, c)] - two_step[(r, c)];
-                    assert!(
-                        d.abs() < 1e-14,
-                        "{}: J[{r}][{c}] off by {d}",
-                        path.display()
-                    );
                 }
             }
         }
     }
+}
+
+/// A serial chain of `dof` joints: revolute about z, y or x, or prismatic, with origins
+/// rotated by multiples of pi/2 (the walk's fast case) or by general angles.
+fn generated_chain(dof: usize, rng: &mut impl Rng) -> String {
+    let mut xml = String::from("<robot name=\"generated\"><link name=\"l0\"/>");
+    for j in 0..dof {
+        let kind = if j % 5 == 3 { "prismatic" } else { "revolute" };
+        let axis = ["0 0 1", "0 1 0", "1 0 0", "0 0 -1"][rng.random_range(0..4)];
+        let rpy: Vec<f64> = (0..3)
+            .map(|_| {
+                if rng.random_bool(0.6) {
+                    rng.random_range(-2..=2) as f64 * std::f64::consts::FRAC_PI_2
+                } else {
+                    rng.random_range(-3.0..3.0)
+                }
+            })
+            .collect();
+        let xyz: Vec<f64> = (0..3).map(|_| rng.random_range(-0.2..0.2)).collect();
+        xml += &format!(
+            "<link name=\"l{}\"/><joint name=\"j{j}\" type=\"{kind}\">\
+             <parent link=\"l{j}\"/><child link=\"l{}\"/>\
+             <origin xyz=\"{} {} {}\" rpy=\"{} {} {}\"/><axis xyz=\"{axis}\"/>\
+             <limit lower=\"-2\" upper=\"2\" effort=\"1\" velocity=\"1\"/></joint>",
+            j + 1,
+            j + 1,
+            xyz[0],
+            xyz[1],
+            xyz[2],
+            rpy[0],
+            rpy[1],
+            rpy[2]
+        );
+    }
+    xml + "</robot>"
+}
+
+/// Chains of every length the walk treats differently: fewer than 4 joints, 4 to 8 (one chunk
+/// of sines), 9 to 16 (two chunks), and more than 16 (the Jacobian's two-walk path).
+#[test]
+fn chains_of_every_length_agree_with_k() {
+    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    let dir = std::env::temp_dir().join(format!("amend-chains-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for dof in [1, 2, 3, 4, 5, 7, 8, 9, 12, 16, 17, 23] {
+        let xml = generated_chain(dof, &mut rng);
+        let path = dir.join(format!("chain{dof}.urdf"));
+        std::fs::write(&path, &xml).unwrap();
+        let robot = Robot::from_urdf_str(&xml, "l0", &format!("l{dof}")).unwrap();
+        let arm = k_chain(&path, &format!("l{dof}"));
+        let mut frames = robot.frames();
+        let (mut two_step, mut fused) = (robot.jacobian_buffer(), robot.jacobian_buffer());
+        for _ in 0..50 {
+            let q = random_configuration(&robot, &mut rng);
+            arm.set_joint_positions_unchecked(&q);
+            arm.update_transforms();
+            let pose = robot.tip_pose_and_jacobian(&q, &mut fused).unwrap();
+            assert_same_pose(&path, &pose, &arm.end_transform());
+            robot.forward_kinematics(&q, &mut frames).unwrap();
+            robot.tip_jacobian(&frames, &mut two_step).unwrap();
+            assert_eq!(&pose, frames.tip(), "{dof} joints");
+            assert_eq!(fused, two_step, "{dof} joints");
+            let their_j = k::jacobian(&arm);
+            for r in 0..6 {
+                for c in 0..dof {
+                    let d = fused[(r, c)] - their_j[(r, c)];
+                    assert!(d.abs() < TOL, "{dof} joints: J[{r}][{c}] off by {d}");
+                }
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
