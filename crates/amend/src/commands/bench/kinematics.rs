@@ -99,19 +99,17 @@ pub fn run(args: Args) -> Result<()> {
     // Ours.
     let mut frames = robot.frames();
     let mut jacobian = robot.jacobian_buffer();
-    let mut i = 0;
+    let mut cycle = configurations.iter().cycle();
     let fk_jacobian_ours = measure(budget, || {
-        let q = &configurations[i % configurations.len()];
-        i += 1;
+        let q = cycle.next().expect("256 configurations");
         let tip = robot
             .tip_pose_and_jacobian(q, &mut jacobian)
             .expect("7 values, 7 columns");
         tip.translation.x + jacobian[(0, 0)]
     });
-    let mut i = 0;
+    let mut cycle = configurations.iter().cycle();
     let fk_all_frames_jacobian_ours = measure(budget, || {
-        let q = &configurations[i % configurations.len()];
-        i += 1;
+        let q = cycle.next().expect("256 configurations");
         robot.forward_kinematics(q, &mut frames).expect("7 values");
         robot
             .tip_jacobian(&frames, &mut jacobian)
@@ -131,10 +129,9 @@ pub fn run(args: Args) -> Result<()> {
         .ok_or_else(|| anyhow::anyhow!("k cannot find the JACO2 tip"))?
         .clone();
     let arm = k::SerialChain::from_end(&end);
-    let mut i = 0;
+    let mut cycle = configurations.iter().cycle();
     let fk_jacobian_k = measure(budget, || {
-        let q = &configurations[i % configurations.len()];
-        i += 1;
+        let q = cycle.next().expect("256 configurations");
         arm.set_joint_positions_unchecked(q);
         arm.update_transforms();
         let tip = arm.end_transform();
