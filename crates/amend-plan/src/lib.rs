@@ -31,6 +31,7 @@ use amend_core::Trajectory;
 pub use init::{
     DEFAULT_AMPLITUDE, DEFAULT_RESTARTS, default_seeds, straight_line, via_point_seeds,
 };
+pub use objective::REPORT_HORIZON;
 pub use problem::{ConstraintRows, Problem};
 pub use robot_task::{RobotProblem, RobotTask, TaskError, TaskSettings};
 pub use settings::{Method, Settings};
@@ -104,7 +105,11 @@ pub fn plan_multistart<P: Problem + ?Sized>(
                 (true, false) => true,
                 (false, true) => false,
                 (true, true) => solution.cost.total < b.cost.total,
-                (false, false) => solution.min_constraint > b.min_constraint,
+                // The least violated; no row near activity at all is best.
+                (false, false) => {
+                    let least = |s: &Solution| s.min_constraint.unwrap_or(f64::INFINITY);
+                    least(&solution) > least(b)
+                }
             },
         };
         if better {

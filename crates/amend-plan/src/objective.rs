@@ -97,11 +97,16 @@ pub(crate) fn cost_of<P: Problem + ?Sized>(problem: &P, xi: &Trajectory) -> Cost
     }
 }
 
-/// The smallest constraint value of a trajectory (+infinity without active rows).
-pub(crate) fn min_constraint<P: Problem + ?Sized>(problem: &P, xi: &Trajectory) -> f64 {
+/// How far from activity a constraint row may be and still be reported by
+/// [`min_constraint`] (in the rows' units: metres beyond the margin for collision rows).
+pub const REPORT_HORIZON: f64 = 0.1;
+
+/// The smallest constraint value of a trajectory among the rows within [`REPORT_HORIZON`] of
+/// activity, or `None` if there is none.
+pub(crate) fn min_constraint<P: Problem + ?Sized>(problem: &P, xi: &Trajectory) -> Option<f64> {
     let mut rows = ConstraintRows::new(problem.dof());
-    problem.constraints(xi, 0.0, &mut rows);
-    rows.min_value()
+    problem.constraints(xi, REPORT_HORIZON, &mut rows);
+    Some(rows.min_value()).filter(|m| m.is_finite())
 }
 
 #[cfg(test)]

@@ -52,12 +52,14 @@ pub enum TaskError {
     },
     /// A duration too short for a joint to get from the start to the goal within its limit.
     #[error(
-        "joint '{joint}' must move {distance:.4} rad from the start to the goal, which takes at least {:.3} s at its velocity limit of {limit} rad/s; the duration {duration} s is too short",
+        "joint '{joint}' must move {distance:.4} {unit} from the start to the goal, which takes at least {:.3} s at its velocity limit of {limit} {unit}/s; the duration {duration} s is too short",
         distance / limit
     )]
     TooFast {
         /// The joint.
         joint: String,
+        /// "rad" for a rotational joint, "m" for a prismatic one.
+        unit: &'static str,
         /// |goal - start| of the joint.
         distance: f64,
         /// The requested duration.
@@ -154,6 +156,11 @@ impl RobotTask {
                 {
                     return Err(TaskError::TooFast {
                         joint: joint.name.clone(),
+                        unit: if joint.kind.is_rotational() {
+                            "rad"
+                        } else {
+                            "m"
+                        },
                         distance,
                         duration,
                         limit,
@@ -255,6 +262,9 @@ struct Scratch {
     gradients: Vec<f64>,
     contacts: Contacts,
     q: Vec<f64>,
+    /// A velocity row's gradients at a segment's two waypoints (dof each).
+    at_start: Vec<f64>,
+    at_end: Vec<f64>,
 }
 
 /// A [`RobotTask`] with weights: what the solvers see.
@@ -277,6 +287,8 @@ impl RobotProblem<'_> {
             gradients: Vec::new(),
             contacts: Contacts::new(&task.robot),
             q: vec![0.0; dof],
+            at_start: vec![0.0; dof],
+            at_end: vec![0.0; dof],
         });
         scratch.gradients.resize(task.features.len() * n * dof, 0.0);
         f(scratch)
@@ -292,11 +304,10 @@ impl RobotProblem<'_> {
         duration: f64,
         horizon: f64,
         rows: &mut ConstraintRows,
+        scratch: &mut Scratch,
     ) {
-        let dof = xi.dof();
         let dt = duration / (xi.len() - 1) as f64;
-        let mut at_start = vec![0.0; dof];
-        let mut at_end = vec![0.0; dof];
+        let (at_start, at_end) = (&mut scratch.at_start, &mut scratch.at_end);
         for t in 0..xi.len() - 1 {
             let (a, b) = (xi.waypoint(t), xi.waypoint(t + 1));
             for (j, joint) in self.task.robot.joints().iter().enumerate() {
@@ -310,7 +321,7 @@ impl RobotProblem<'_> {
                     if value < horizon {
                         at_start[j] = sign;
                         at_end[j] = -sign;
-                        rows.push_segment(value, t, &at_start, &at_end);
+                        rows.push_segment(value, t, at_start, at_end);
                         at_start[j] = 0.0;
                         at_end[j] = 0.0;
                     }
@@ -425,10 +436,10 @@ impl Problem for RobotProblem<'_> {
                     }
                 }
             }
+            if let Some(duration) = task.settings.duration {
+                self.velocity_rows(xi, duration, horizon, rows, s);
+            }
         });
-        if let Some(duration) = task.settings.duration {
-            self.velocity_rows(xi, duration, horizon, rows);
-        }
     }
 
     fn check_endpoint(&self, q: &[f64]) -> Result<(), String> {

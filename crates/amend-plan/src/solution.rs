@@ -53,9 +53,10 @@ pub struct Solution {
     pub trajectory: Trajectory,
     /// Its cost, recomputed from the trajectory.
     pub cost: Cost,
-    /// The smallest constraint value g_i at the end (>= 0 means satisfied); infinite when the
-    /// problem has no constraint rows near activity (null in JSON).
-    pub min_constraint: f64,
+    /// The smallest constraint value g_i at the end (>= 0 means satisfied) among the rows
+    /// within [`crate::REPORT_HORIZON`] of activity; `None` (null in JSON) when there is none,
+    /// e.g. no part of the arm within 0.1 m (beyond the margin) of a solid box.
+    pub min_constraint: Option<f64>,
     /// Iterations used.
     pub iterations: usize,
     /// Wall-clock time of the solve.

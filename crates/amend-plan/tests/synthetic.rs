@@ -280,12 +280,10 @@ fn obstacles_are_avoided_at_waypoints_and_between_them() {
     for settings in methods() {
         let solution = plan(&toy, &straight_line(&toy, n).unwrap(), &settings);
         assert_eq!(solution.status, Status::Converged, "{:?}", settings.method);
-        assert!(
-            solution.min_constraint >= -1e-4,
-            "{:?}: {}",
-            settings.method,
-            solution.min_constraint
-        );
+        let closest = solution
+            .min_constraint
+            .expect("the toy's obstacle is near the path");
+        assert!(closest >= -1e-4, "{:?}: {closest}", settings.method);
         costs.push(solution.cost.total);
     }
     // A detour around a 0.4 ball costs more than the line (4.0) but not absurdly more.
@@ -374,7 +372,7 @@ fn an_unsatisfiable_constraint_is_infeasible_not_converged() {
             solution.status
         );
         assert!(!solution.status.is_success());
-        assert!(solution.min_constraint < 0.0);
+        assert!(solution.min_constraint.is_some_and(|m| m < 0.0));
         assert!(solution.trajectory.as_flat().iter().all(|v| v.is_finite()));
     }
 }

@@ -77,6 +77,10 @@ fn a_duration_too_short_for_the_start_and_goal_is_refused() {
     let message = error.to_string();
     assert!(message.contains("joint 'j2s7s300_joint_"), "{message}");
     assert!(
+        message.contains("rad from the start to the goal"),
+        "{message}"
+    );
+    assert!(
         message.contains("at its velocity limit of 0.628"),
         "{message}"
     );
@@ -91,4 +95,37 @@ fn a_duration_too_short_for_the_start_and_goal_is_refused() {
         assert!(message.contains("duration is"), "{bad}: {message}");
         assert!(message.contains("seconds > 0"), "{bad}: {message}");
     }
+}
+
+#[test]
+fn a_prismatic_joint_too_slow_is_named_in_metres() {
+    let urdf = r#"<robot name="rail">
+      <link name="base"/><link name="carriage"/><link name="arm"/>
+      <joint name="rail" type="prismatic"><parent link="base"/><child link="carriage"/>
+        <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="0.2"/></joint>
+      <joint name="shoulder" type="revolute"><parent link="carriage"/><child link="arm"/>
+        <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>
+        <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    </robot>"#;
+    let robot = Arc::new(Robot::from_urdf_str(urdf, "base", "arm").unwrap());
+    let scene = Scene::from_toml_str(
+        "[table]\ncentre = [0.0, 0.0, -1.0]\nhalf_extents = [0.5, 0.5, 0.05]\n\
+         [start]\nq = [-0.3, 0.0]\n[goal]\nq = [0.5, 0.5]\n",
+        &robot,
+    )
+    .unwrap();
+    let settings = TaskSettings {
+        duration: Some(2.0),
+        ..TaskSettings::default()
+    };
+    let message = RobotTask::new(robot, scene, settings)
+        .unwrap_err()
+        .to_string();
+    // 0.8 m at 0.2 m/s takes 4 s; the shoulder's 0.5 rad at 1 rad/s fits.
+    assert!(
+        message.contains("joint 'rail' must move 0.8000 m "),
+        "{message}"
+    );
+    assert!(message.contains("at least 4.000 s"), "{message}");
+    assert!(message.contains("limit of 0.2 m/s"), "{message}");
 }

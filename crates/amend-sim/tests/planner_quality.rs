@@ -68,11 +68,13 @@ fn the_default_planner_is_within_one_percent_of_the_best_known_plan() {
             p.label,
             default.status
         );
+        // None: nothing near any solid box, so no margin to violate.
+        let closest = default.min_constraint.unwrap_or(f64::INFINITY);
         assert!(
-            default.min_constraint >= -1e-4,
+            closest >= -1e-4,
             "{}: margin violated by {}",
             p.label,
-            -default.min_constraint
+            -closest
         );
         for q in default.trajectory.waypoints() {
             p.task

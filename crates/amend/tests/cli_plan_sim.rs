@@ -62,6 +62,9 @@ fn plans_the_study_task_and_writes_json() {
         15
     );
     assert!(report["cost"]["total"].as_f64().unwrap() > 0.0);
+    // The arm passes over the table, within the reporting horizon (0.1 m beyond the margin).
+    let closest = report["min_constraint"].as_f64().unwrap();
+    assert!((0.0..0.1).contains(&closest), "{closest}");
     let written: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out_file).unwrap()).unwrap();
     assert_eq!(written, report["trajectory"]);
@@ -81,6 +84,11 @@ fn plans_the_study_task_and_writes_json() {
         .unwrap();
     assert!(again.status.success());
     let again: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    let again_closest = again["min_constraint"].as_f64().unwrap();
+    assert!(
+        (again_closest - closest).abs() < 1e-6,
+        "{again_closest} vs {closest}"
+    );
     assert!(
         again["cost"]["total"].as_f64().unwrap()
             <= report["cost"]["total"].as_f64().unwrap() + 1e-9

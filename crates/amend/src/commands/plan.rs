@@ -171,7 +171,7 @@ pub fn run(args: Args) -> Result<()> {
         Status::InfeasibleGoal(why) => bail!("the scene's goal is not admissible: {why}"),
         Status::Infeasible => bail!(
             "no admissible plan found: the closest plan still comes {:.4} m inside the margin (try --restarts 4, or other weights)",
-            -solution.min_constraint
+            -solution.min_constraint.unwrap_or(0.0)
         ),
         Status::IterationLimit => bail!(
             "the planner hit its iteration limit after {} iterations without converging",
@@ -202,14 +202,17 @@ pub fn run(args: Args) -> Result<()> {
         for (name, value) in &solution.cost.terms {
             out.push_str(&format!("  {name:<18} {value:>12.6}\n"));
         }
-        // Infinite when the broad phase found no capsule near any solid box.
-        if solution.min_constraint.is_finite() {
-            out.push_str(&format!(
-                "closest approach to a solid box, beyond the margin: {:.4} m\n",
-                solution.min_constraint
-            ));
-        } else {
-            out.push_str("closest approach to a solid box: no part of the arm comes near one\n");
+        // The rows are collision distances beyond the margin (m) and, with a duration,
+        // velocity slacks (rad); None when none is within the reporting horizon.
+        match solution.min_constraint {
+            Some(closest) => out.push_str(&format!(
+                "closest constraint: {closest:.4} from its bound (m beyond the margin to a solid box, or rad under a velocity limit)\n"
+            )),
+            None => out.push_str(&format!(
+                "closest constraint: none within {} of its bound (no part of the arm within {} m of a solid box beyond the margin)\n",
+                amend_plan::REPORT_HORIZON,
+                amend_plan::REPORT_HORIZON
+            )),
         }
         if args.out.is_none() {
             out.push_str(&format!(
