@@ -1,8 +1,6 @@
 //! `amend bench extrapolate`: one correction under each built-in norm, ours against the paper's
 //! closed form evaluated densely.
 
-use std::time::Duration;
-
 use amend_core::{Correction, DenseForm, Goal, InnerProduct, Norm, Trajectory, extrapolate};
 use anyhow::Result;
 use nalgebra::{DMatrix, DVector};
@@ -88,12 +86,7 @@ fn dense_extrapolate(
 
 /// Runs the benchmark.
 pub fn run(args: Args) -> Result<()> {
-    anyhow::ensure!(
-        args.budget.is_finite() && args.budget > 0.0,
-        "--budget is {}, expected a positive number of seconds",
-        args.budget
-    );
-    let budget = Duration::from_secs_f64(args.budget);
+    let budget = super::budget(args.budget)?;
     let mut rows = Vec::new();
     for name in NORMS {
         let norm: Norm = name.parse()?;
@@ -139,7 +132,7 @@ pub fn run(args: Args) -> Result<()> {
         rows,
     };
     if args.json {
-        return crate::commands::print_all(&serde_json::to_string_pretty(&report)?);
+        return super::print_json(&report);
     }
     let mut text = format!(
         "{}\none correction, D = {DOF}, median time per extrapolation\n\n{:<13} {:>5} {:>12} {:>14} {:>9} {:>11}\n",

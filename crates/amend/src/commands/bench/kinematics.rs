@@ -2,7 +2,6 @@
 //! gradients, and collision distances, on the JACO2.
 
 use std::sync::Arc;
-use std::time::Duration;
 
 use amend_core::Trajectory;
 use amend_robot::{Contacts, FeatureSet, Robot, Scene};
@@ -74,12 +73,7 @@ struct FeatureRow {
 
 /// Runs the benchmark.
 pub fn run(args: Args) -> Result<()> {
-    anyhow::ensure!(
-        args.budget.is_finite() && args.budget > 0.0,
-        "--budget is {}, expected a positive number of seconds",
-        args.budget
-    );
-    let budget = Duration::from_secs_f64(args.budget);
+    let budget = super::budget(args.budget)?;
     let robot = Arc::new(Robot::jaco2());
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let configurations: Vec<Vec<f64>> = (0..256)
@@ -228,7 +222,7 @@ pub fn run(args: Args) -> Result<()> {
         collision_pairs,
     };
     if args.json {
-        return crate::commands::print_all(&serde_json::to_string_pretty(&report)?);
+        return super::print_json(&report);
     }
     let mut text = format!(
         "{}\nJACO2, one thread, medians\n\ntip pose + 6x7 Jacobian   ours {:>8.1} ns   k {:>8.1} ns   ours is {:.1}x faster (positions agree to {:.1e} m)\n  with every link's frame ours {:>8.1} ns   ours is {:.1}x faster\n\n",

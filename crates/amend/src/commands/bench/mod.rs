@@ -5,7 +5,10 @@ pub mod kinematics;
 pub mod plan;
 pub mod sim;
 
+use std::time::Duration;
+
 use anyhow::Result;
+use serde::Serialize;
 
 /// Benchmarks (run them on a release build: `cargo run --release -- bench ...`).
 #[derive(Debug, clap::Subcommand)]
@@ -24,4 +27,18 @@ pub fn run(bench: Bench) -> Result<()> {
         Bench::Plan(args) => plan::run(args),
         Bench::Sim(args) => sim::run(args),
     }
+}
+
+/// `--budget SECONDS` as a duration, refused unless positive and finite.
+fn budget(seconds: f64) -> Result<Duration> {
+    anyhow::ensure!(
+        seconds.is_finite() && seconds > 0.0,
+        "--budget is {seconds}, expected a positive number of seconds"
+    );
+    Ok(Duration::from_secs_f64(seconds))
+}
+
+/// Prints a benchmark's report as indented JSON (`--json`).
+fn print_json(report: &impl Serialize) -> Result<()> {
+    crate::commands::print_all(&serde_json::to_string_pretty(report)?)
 }

@@ -2,7 +2,6 @@
 //! count, and the two solvers compared on the benchmark set.
 
 use std::sync::Arc;
-use std::time::Duration;
 
 use amend_plan::{
     Method, RobotTask, Settings, TaskSettings, default_seeds, plan, plan_multistart, straight_line,
@@ -71,12 +70,7 @@ fn method_name(m: Method) -> &'static str {
 
 /// Runs the benchmark.
 pub fn run(args: Args) -> Result<()> {
-    anyhow::ensure!(
-        args.budget > 0.0 && args.budget.is_finite(),
-        "--budget is {}, expected seconds > 0",
-        args.budget
-    );
-    let budget = Duration::from_secs_f64(args.budget);
+    let budget = super::budget(args.budget)?;
     let methods = [Method::PenaltyGaussNewton, Method::TrustRegionQp];
 
     let robot = Arc::new(Robot::jaco2());
@@ -135,7 +129,7 @@ pub fn run(args: Args) -> Result<()> {
         set,
     };
     if args.json {
-        return crate::commands::print_all(&serde_json::to_string_pretty(&report)?);
+        return super::print_json(&report);
     }
     let mut text = format!(
         "{}\nstudy task (study_wide, table + over_table + laptop), straight-line start, one thread\n\n{:<22} {:>5} {:>12} {:>6} {:>10}  status\n",

@@ -108,7 +108,7 @@ pub fn run(args: Args) -> Result<()> {
         speedup,
     };
     if args.json {
-        return crate::commands::print_all(&serde_json::to_string_pretty(&report)?);
+        return super::print_json(&report);
     }
     let mut text = format!(
         "{}\nprofile {}\n\n{:>8} {:>10} {:>8} {:>10} {:>12} {:>10}\n",
