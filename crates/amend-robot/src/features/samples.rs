@@ -115,7 +115,17 @@ impl TipSamples {
 
     /// Sample `k`'s trapezoid weight.
     pub fn weight(&self, k: usize) -> f64 {
-        let h = 1.0 / ((self.n - 1) * self.substeps) as f64;
+        self.weight_at(k, self.spacing())
+    }
+
+    /// The samples' spacing in the trajectory's parameter, which runs from 0 to 1.
+    fn spacing(&self) -> f64 {
+        1.0 / ((self.n - 1) * self.substeps) as f64
+    }
+
+    /// Sample `k`'s trapezoid weight for spacing `h` (half at both ends).
+    #[inline]
+    fn weight_at(&self, k: usize, h: f64) -> f64 {
         if k == 0 || k + 1 == self.len() {
             0.5 * h
         } else {
@@ -149,11 +159,10 @@ impl TipSamples {
         if let Some(g) = grad.as_deref_mut() {
             g.fill(0.0);
         }
-        let count = self.len();
-        let h = 1.0 / ((self.n - 1) * self.substeps) as f64;
+        let h = self.spacing();
         let mut total = 0.0;
-        for k in 0..count {
-            let w = if k == 0 || k + 1 == count { 0.5 * h } else { h };
+        for k in 0..self.len() {
+            let w = self.weight_at(k, h);
             let (value, dp, da) = f(&self.positions[k], &self.rotations[k]);
             total += w * value;
             let Some(g) = grad.as_deref_mut() else {
