@@ -293,9 +293,7 @@ impl RobotProblem<'_> {
         scratch.gradients.resize(task.features.len() * n * dof, 0.0);
         f(scratch)
     }
-}
 
-impl RobotProblem<'_> {
     /// v_j dt -/+ (q_{t+1,j} - q_{t,j}) >= 0 for every segment and limited joint j, the rows
     /// within `horizon` of activity.
     fn velocity_rows(

@@ -24,9 +24,12 @@ export class OrbitCamera {
     ];
   }
 
+  // Called every frame: the matrices are rebuilt only when the size changed.
   resize(width, height) {
-    this.width = Math.max(1, width);
-    this.height = Math.max(1, height);
+    const [w, h] = [Math.max(1, width), Math.max(1, height)];
+    if (w === this.width && h === this.height) return;
+    this.width = w;
+    this.height = h;
     this.update();
   }
 

@@ -165,8 +165,8 @@ function drawScene(now) {
   return { corrected, arm, planShown };
 }
 
-function screenOf(p) {
-  const rect = canvas.getBoundingClientRect();
+// Page coordinates of world point p, given the canvas's bounding rectangle.
+function screenOf(rect, p) {
   const [x, y] = camera.project(p);
   return [rect.left + x, rect.top + y];
 }
@@ -182,6 +182,7 @@ function frame(now) {
   const measuring = (preview && !preview.drawnAt) || (commitClock && commitClock.view === view);
   if (measuring) renderer.gl.finish();
   const drawnAt = performance.now();
+  const rect = canvas.getBoundingClientRect();
   amendState.frames += 1;
   amendState.drawn = {
     phase: view.phase,
@@ -192,8 +193,8 @@ function frame(now) {
     preview: preview ? preview.preview : null,
     selected,
     cup: arm.tip,
-    cupScreen: screenOf(arm.tip),
-    waypointScreens: view.plan.tips.map(screenOf),
+    cupScreen: screenOf(rect, arm.tip),
+    waypointScreens: view.plan.tips.map((tip) => screenOf(rect, tip)),
   };
   amendState.ready = true;
   amendState.animating = Boolean(animation) || scheduled;

@@ -16,7 +16,6 @@ export const vec3 = {
     const l = Math.hypot(a[0], a[1], a[2]);
     return l > 0 ? [a[0] / l, a[1] / l, a[2] / l] : [0, 0, 1];
   },
-  lerp: (a, b, s) => [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2])],
 };
 
 export function identity() {

@@ -1,12 +1,12 @@
 //! One scene as the studio uses it: the planning task, the weights a participant teaches, the
 //! optimal trajectory shown as the goal, and the arm's geometry for drawing.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use amend_core::Trajectory;
 use amend_plan::TaskSettings;
-use amend_robot::{HumanShape, IkSettings, IkTarget, Robot, Scene};
+use amend_robot::{Frames, HumanShape, IkSettings, IkTarget, Robot, Scene};
 use amend_sim::metrics::{cosine_distance, true_cost};
 use amend_sim::robot_world::{RobotSimTask, STUDY_SCENES};
 use amend_sim::{Reference, Task};
@@ -116,6 +116,9 @@ pub struct SceneWorld {
     geometry: Geometry,
     table_top: f64,
     cup_axis: Vector3<f64>,
+    waypoints: usize,
+    /// [`SceneWorld::first_plan`], once made.
+    first_plan: OnceLock<PlanResult>,
 }
 
 impl std::fmt::Debug for SceneWorld {
@@ -186,6 +189,8 @@ impl SceneWorld {
             truth,
             reference,
             geometry,
+            waypoints,
+            first_plan: OnceLock::new(),
         })
     }
 
@@ -226,7 +231,7 @@ impl SceneWorld {
 
     /// The number of waypoints of every plan.
     pub fn waypoints(&self) -> usize {
-        self.task.initial().len()
+        self.waypoints
     }
 
     /// Plans with learned weights `weights`, from the straight line and, if given, from
@@ -241,6 +246,17 @@ impl SceneWorld {
             status: planned.status,
             ms: clock.elapsed().as_secs_f64() * 1e3,
         })
+    }
+
+    /// The plan with every learned weight zero, from the straight line: the first plan of
+    /// every session and block. It is the same every time, so it is planned once per scene
+    /// (outside any session's lock after the first) and kept; `ms` is that planning's time.
+    pub fn first_plan(&self) -> Result<PlanResult> {
+        if let Some(plan) = self.first_plan.get() {
+            return Ok(plan.clone());
+        }
+        let plan = self.plan(&vec![0.0; self.feature_names.len()], None)?;
+        Ok(self.first_plan.get_or_init(|| plan).clone())
     }
 
     fn check_weights(&self, weights: &[f64]) -> Result<()> {
@@ -271,9 +287,13 @@ impl SceneWorld {
 
     /// The arm at configuration `q` (of the right length, finite).
     pub fn pose(&self, q: &[f64]) -> Result<ArmPose> {
-        let mut frames = self.robot.frames();
+        self.pose_with(&mut self.robot.frames(), q)
+    }
+
+    /// [`SceneWorld::pose`] with a reusable FK buffer.
+    fn pose_with(&self, frames: &mut Frames, q: &[f64]) -> Result<ArmPose> {
         self.robot
-            .forward_kinematics(q, &mut frames)
+            .forward_kinematics(q, frames)
             .map_err(|e| StudioError::Internal(e.to_string()))?;
         let capsules = self
             .robot
@@ -301,6 +321,7 @@ impl SceneWorld {
         let substeps = substeps.max(1);
         let mut poses = Vec::with_capacity((xi.len() - 1) * substeps + 1);
         let mut q = vec![0.0; xi.dof()];
+        let mut frames = self.robot.frames();
         for t in 0..xi.len() - 1 {
             let (a, b) = (xi.waypoint(t), xi.waypoint(t + 1));
             for k in 0..substeps {
@@ -308,17 +329,24 @@ impl SceneWorld {
                 for (qj, (x, y)) in q.iter_mut().zip(a.iter().zip(b)) {
                     *qj = x + s * (y - x);
                 }
-                poses.push(self.pose(&q)?);
+                poses.push(self.pose_with(&mut frames, &q)?);
             }
         }
-        poses.push(self.pose(xi.goal())?);
+        poses.push(self.pose_with(&mut frames, xi.goal())?);
         Ok(poses)
     }
 
     /// The cup's position at every waypoint.
     pub fn tip_path(&self, xi: &Trajectory) -> Result<Vec<[f64; 3]>> {
+        let mut frames = self.robot.frames();
         xi.waypoints()
-            .map(|q| self.pose(q).map(|p| p.tip))
+            .map(|q| {
+                self.robot
+                    .forward_kinematics(q, &mut frames)
+                    .map_err(|e| StudioError::Internal(e.to_string()))?;
+                let p = frames.tip().translation.vector;
+                Ok([p.x, p.y, p.z])
+            })
             .collect()
     }
 

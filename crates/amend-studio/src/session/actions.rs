@@ -276,12 +276,9 @@ impl Session {
         self.iteration += 1;
         self.plan = planned.trajectory;
         self.weights = weights;
-        match self.mode {
-            Mode::Study => {
-                self.corrected = Some(corrected);
-                self.phase = Phase::Rate;
-            }
-            Mode::Explore => self.corrected = Some(corrected),
+        self.corrected = Some(corrected);
+        if self.mode == Mode::Study {
+            self.phase = Phase::Rate;
         }
         Ok(planned.ms)
     }
@@ -370,7 +367,7 @@ impl Session {
         let next = self.block + 1;
         let zero = vec![0.0; self.weights.len()];
         let first = if next < self.blocks.len() {
-            Some(self.world.plan(&zero, None)?)
+            Some(self.world.first_plan()?)
         } else {
             None
         };

@@ -102,7 +102,9 @@ impl Session {
             norm: first,
             label: String::new(),
         }];
-        Self::start(Mode::Explore, None, None, protocol, world, blocks, store)
+        with_store(store, |s| {
+            Self::start_with(Mode::Explore, None, None, protocol, world, blocks, s)
+        })
     }
 
     fn create_study(
@@ -142,7 +144,7 @@ impl Session {
             })
             .collect();
         let world = &worlds[condition.scene];
-        let session = Self::start_with(
+        Self::start_with(
             Mode::Study,
             Some(participant),
             Some((condition.instruction, condition.cell)),
@@ -150,22 +152,7 @@ impl Session {
             world,
             blocks,
             &mut guard,
-        )?;
-        Ok(session)
-    }
-
-    fn start(
-        mode: Mode,
-        participant: Option<&str>,
-        condition: Option<(crate::protocol::Instruction, usize)>,
-        protocol: &Arc<Protocol>,
-        world: &Arc<SceneWorld>,
-        blocks: Vec<Block>,
-        store: &Mutex<Store>,
-    ) -> Result<Session> {
-        with_store(store, |s| {
-            Self::start_with(mode, participant, condition, protocol, world, blocks, s)
-        })
+        )
     }
 
     fn start_with(
@@ -179,7 +166,7 @@ impl Session {
     ) -> Result<Session> {
         let token = new_token();
         let weights = vec![0.0; world.feature_names().len()];
-        let first = world.plan(&weights, None)?;
+        let first = world.first_plan()?;
         let instruction_text = condition.map(|(i, _)| i.to_string());
         let new = NewSession {
             token: &token,

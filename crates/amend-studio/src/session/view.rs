@@ -107,10 +107,17 @@ pub struct SessionView {
 
 impl Session {
     fn path(&self, xi: &Trajectory) -> Result<PathView> {
+        let poses = self.world.animation(xi, ANIMATION_SUBSTEPS)?;
+        // Waypoint t is pose t * substeps, so the poses hold the tips already.
+        let tips = poses
+            .iter()
+            .step_by(ANIMATION_SUBSTEPS)
+            .map(|p| p.tip)
+            .collect();
         Ok(PathView {
             waypoints: xi.to_rows(),
-            tips: self.world.tip_path(xi)?,
-            poses: self.world.animation(xi, ANIMATION_SUBSTEPS)?,
+            tips,
+            poses,
             substeps: ANIMATION_SUBSTEPS,
         })
     }
