@@ -111,9 +111,9 @@ fn ms_since(clock: Instant) -> f64 {
 
 impl Session {
     /// The norm a request asks for: its own in exploration, the block's in a study.
-    fn norm_for(&self, asked: Option<&str>) -> Result<NamedNorm> {
+    fn norm_for(&self, asked: Option<&str>) -> Result<&NamedNorm> {
         match (self.mode, asked) {
-            (Mode::Explore, Some(name)) => self.protocol.explore_norm(name).cloned(),
+            (Mode::Explore, Some(name)) => self.protocol.explore_norm(name),
             (Mode::Explore, None) => Err(StudioError::BadRequest(format!(
                 "norm is missing: name one of {}",
                 self.protocol
@@ -123,7 +123,7 @@ impl Session {
                     .collect::<Vec<_>>()
                     .join(", ")
             ))),
-            (Mode::Study, None) => Ok(self.blocks[self.block].norm.clone()),
+            (Mode::Study, None) => Ok(&self.blocks[self.block].norm),
             (Mode::Study, Some(_)) => Err(StudioError::BadRequest(
                 "norm: a study session's norm is set by the protocol; leave it out".into(),
             )),
@@ -194,7 +194,7 @@ impl Session {
             0.0
         };
         let extrapolate_clock = Instant::now();
-        let corrected = self.extrapolate(request.waypoint, &q, &norm)?;
+        let corrected = self.extrapolate(request.waypoint, &q, norm)?;
         let extrapolate_ms = ms_since(extrapolate_clock);
         let tips = self.world.tip_path(&corrected)?;
         let pose = self.world.pose(&q)?;
@@ -241,7 +241,7 @@ impl Session {
         self.check_waypoint(request.waypoint)?;
         self.world.check_configuration(&request.q)?;
         let norm = self.norm_for(request.norm.as_deref())?;
-        let corrected = self.extrapolate(request.waypoint, &request.q, &norm)?;
+        let corrected = self.extrapolate(request.waypoint, &request.q, norm)?;
         let phi = self.world.features(&self.plan);
         let phi_bar = self.world.features(&corrected);
         let mut learner = GradientLearner::new(self.weights.len(), norm.beta)
