@@ -189,7 +189,7 @@ pub enum Error {
     },
     /// A norm name that does not parse.
     #[error(
-        "unknown norm '{given}', expected one of: euclidean, velocity, acceleration, jerk, rbf:SIGMA (e.g. rbf:3; on the command line also custom-a or custom-kernel with --matrix FILE){}",
+        "unknown norm '{given}', expected one of: euclidean, velocity, acceleration, jerk, rbf:SIGMA (e.g. rbf:3; on the command line also custom-a or custom-kernel with --matrix FILE; where corrections accumulate also adaptive or adaptive:NORM,NORM,...){}",
         suggestion.map(|s| format!(" (did you mean '{s}'?)")).unwrap_or_default()
     )]
     UnknownNorm {
@@ -203,6 +203,47 @@ pub enum Error {
     RbfWithoutSigma {
         /// The text given.
         given: String,
+    },
+    /// An adaptive interpretation with nothing to choose from.
+    #[error(
+        "the adaptive interpretation needs at least one candidate norm, got none: e.g. adaptive:euclidean,velocity,rbf:3"
+    )]
+    NoCandidates,
+    /// A candidate norm listed twice.
+    #[error(
+        "'{norm}' is a candidate twice (positions {first} and {second}): list each candidate norm once"
+    )]
+    DuplicateCandidate {
+        /// The repeated norm's label.
+        norm: String,
+        /// Its first position.
+        first: usize,
+        /// Its second position.
+        second: usize,
+    },
+    /// Corrections of a trajectory of another shape than the ones the belief has seen.
+    #[error(
+        "the corrections are of a trajectory of {n} waypoints x {dof} joints, but the adaptive interpretation's earlier corrections were of {expected_n} waypoints x {expected_dof} joints: one belief follows one task"
+    )]
+    BeliefShape {
+        /// Waypoints of the trajectory given.
+        n: usize,
+        /// Its joints.
+        dof: usize,
+        /// Waypoints of the earlier ones.
+        expected_n: usize,
+        /// Their joints.
+        expected_dof: usize,
+    },
+    /// Corrections with another goal rule than the ones the belief has seen.
+    #[error(
+        "the corrections leave the goal {goal}, but the adaptive interpretation's earlier corrections left it {expected}: one belief follows one goal rule"
+    )]
+    BeliefGoal {
+        /// The goal rule given ("fixed" or "free").
+        goal: String,
+        /// The earlier one.
+        expected: String,
     },
     /// Learner inputs of mismatched lengths.
     #[error("{what} has {len} entries, expected {expected} (one per feature)")]
@@ -226,7 +267,7 @@ pub enum Error {
     },
     /// A learner name that does not parse.
     #[error(
-        "unknown learner '{given}', expected one of: gradient, kalman[:DRIFT], one-feature, confidence[:THRESHOLD]{}",
+        "unknown learner '{given}', expected one of: gradient, kalman[:DRIFT], one-feature, confidence[:THRESHOLD], passive-aggressive{}",
         suggestion.map(|s| format!(" (did you mean '{s}'?)")).unwrap_or_default()
     )]
     UnknownLearner {

@@ -16,7 +16,9 @@
 //! - the norms ([`Euclidean`], [`FiniteDifference`] of order 1 to 3, [`Rbf`], [`CustomMetric`],
 //!   [`CustomKernel`]) behind [`InnerProduct`], named by [`Norm`];
 //! - [`extrapolate`] and [`propagation`], exact, O(n D) per correction for the built-in norms;
-//! - learners behind [`Learner`]: the paper's [`GradientLearner`] and the prior art's variants.
+//! - learners behind [`Learner`]: the paper's [`GradientLearner`] and the prior art's variants;
+//! - [`Interpretation`]: a fixed norm, or `adaptive`, a [`Belief`] over norms learned from the
+//!   person's corrections.
 //!
 //! ```
 //! use amend_core::*;
@@ -30,21 +32,25 @@
 #![warn(missing_docs)]
 
 mod banded;
+mod belief;
 mod constraints;
 mod double_double;
 mod error;
 mod extrapolate;
+mod interpretation;
 mod learner;
 mod names;
 pub mod norm;
 mod trajectory;
 
+pub use belief::{Belief, default_candidates};
 pub use constraints::{Constraints, Correction, Goal, check_corrections};
 pub use error::{Error, Result};
 pub use extrapolate::{extrapolate, propagation};
+pub use interpretation::{Interpretation, Interpreter};
 pub use learner::{
     ConfidenceLearner, GradientLearner, KalmanLearner, Learner, LearnerSpec, Observation,
-    OneFeatureLearner, Update, UpdateRule,
+    OneFeatureLearner, PassiveAggressiveLearner, Update, UpdateRule,
 };
 pub use names::closest;
 pub use norm::{

@@ -452,6 +452,7 @@ mod refusals {
         Observation::new(planned, corrected)
             .with_deformation(1.0)
             .with_scales(&[1.0, 1.0])
+            .with_efficiency_change(0.1)
     }
 
     #[test]
@@ -484,7 +485,7 @@ mod refusals {
     #[test]
     fn bad_observations_change_nothing() {
         let nan = [0.0, f64::NAN];
-        let cases: [(Observation<'_>, &str); 6] = [
+        let cases: [(Observation<'_>, &str); 7] = [
             (
                 good(&[0.0], &[0.0, 1.0]),
                 "phi(planned) has 1 entries, expected 2",
@@ -508,6 +509,10 @@ mod refusals {
             (
                 good(&[0.0, 1.0], &[1.0, 0.0]).with_scales(&[1.0, 0.0]),
                 "observation scale of feature 1 is 0, expected a finite number > 0",
+            ),
+            (
+                good(&[0.0, 1.0], &[1.0, 0.0]).with_efficiency_change(f64::INFINITY),
+                "observation efficiency change lambda (E(xibar) - E(xi)) is inf",
             ),
         ];
         for spec in LearnerSpec::all() {
@@ -637,16 +642,80 @@ mod refusals {
     }
 }
 
+mod passive_aggressive {
+    use super::*;
+    use amend_core::PassiveAggressiveLearner;
+
+    /// The update is the Euclidean projection of w onto the half-space {w' : w' . d + e <= 0}:
+    /// checked by its KKT conditions (the constraint holds with equality and the change is a
+    /// non-positive multiple of d) and against 2,000 random points of the half-space, none of
+    /// which is closer to w.
+    #[test]
+    fn the_step_is_the_projection_onto_the_preferred_half_space() {
+        let mut rng = ChaCha8Rng::seed_from_u64(61);
+        for case in 0..200 {
+            let k = rng.random_range(1..6);
+            let w = vector(&mut rng, k, 2.0);
+            let wanted = vector(&mut rng, k, 1.0);
+            let (planned, corrected, d) = pair(&mut rng, &wanted);
+            let e = rng.random_range(-1.0..3.0);
+            let mut learner = PassiveAggressiveLearner::new(k, 1.0)
+                .unwrap()
+                .with_initial(&w)
+                .unwrap();
+            let o = Observation::new(&planned, &corrected).with_efficiency_change(e);
+            learner.observe(&o).unwrap();
+            let next = learner.weights().to_vec();
+            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+            let loss = dot(&w, &d) + e;
+            let change: Vec<f64> = next.iter().zip(&w).map(|(a, b)| a - b).collect();
+            if loss <= 0.0 {
+                assert_eq!(next, w, "case {case}: already preferred");
+                continue;
+            }
+            let scale = 1.0 + loss.abs();
+            assert!((dot(&next, &d) + e).abs() < 1e-12 * scale, "case {case}");
+            let along = -dot(&change, &d) / dot(&d, &d);
+            assert!(along >= 0.0, "case {case}");
+            for (c, v) in change.iter().zip(&d) {
+                assert!((c + along * v).abs() < 1e-12 * scale, "case {case}: not along d");
+            }
+            let distance = dot(&change, &change).sqrt();
+            for _ in 0..10 {
+                let mut other = vector(&mut rng, k, 4.0);
+                let violation = dot(&other, &d) + e;
+                if violation > 0.0 {
+                    let t = violation / dot(&d, &d);
+                    other.iter_mut().zip(&d).for_each(|(o, v)| *o -= t * v);
+                }
+                let gap: Vec<f64> = other.iter().zip(&w).map(|(a, b)| a - b).collect();
+                assert!(dot(&gap, &gap).sqrt() >= distance - 1e-12, "case {case}");
+            }
+        }
+    }
+}
+
 mod names {
     use super::*;
 
     #[test]
     fn all_labels_are_stable() {
         let labels: Vec<String> = LearnerSpec::all().iter().map(LearnerSpec::label).collect();
-        assert_eq!(labels, ["gradient", "kalman", "one-feature", "confidence"]);
+        assert_eq!(
+            labels,
+            [
+                "gradient",
+                "kalman",
+                "one-feature",
+                "confidence",
+                "passive-aggressive"
+            ]
+        );
         assert_eq!(LearnerSpec::default(), LearnerSpec::Gradient);
         let set: HashSet<LearnerSpec> = LearnerSpec::all().into_iter().collect();
-        assert_eq!(set.len(), 4);
+        assert_eq!(set.len(), 5);
+        let tuned: Vec<bool> = LearnerSpec::all().iter().map(|s| s.tunes_rate()).collect();
+        assert_eq!(tuned, [true, true, true, true, false]);
     }
 
     #[test]

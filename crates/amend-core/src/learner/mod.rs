@@ -10,9 +10,12 @@
 //! | [`KalmanLearner`] | `kalman.rs` | Gaussian belief over w, Kalman update | Losey and O'Malley 2018 |
 //! | [`OneFeatureLearner`] | `one_feature.rs` | update only the inferred feature | Bajcsy et al. 2018 |
 //! | [`ConfidenceLearner`] | `confidence.rs` | step scaled by how well phi explains it | Bobu et al. 2018, 2020 |
+//! | [`PassiveAggressiveLearner`] | `passive_aggressive.rs` | the smallest step that prefers the correction | Crammer et al. 2006 |
 //!
-//! Each takes one positive rate `beta`, tuned by the experiment sweeps on a log grid; what it
-//! means for each learner is in its own documentation and in `docs/LEARNERS.md`.
+//! Each takes one positive rate `beta`, tuned by the experiment sweeps on a log grid, except
+//! `passive-aggressive`, whose step the correction sets (beta = 1, untuned:
+//! [`LearnerSpec::tunes_rate`]); what it means for each learner is in its own documentation
+//! and in `docs/LEARNERS.md`.
 //!
 //! A belief-based learner fits the same trait by returning its mean from [`Learner::weights`]
 //! (the planning cost is linear in w, so planning with the mean is planning with the
@@ -22,13 +25,15 @@
 //! [`Observation::new`]`(phi(xi), phi(xibar))` is all that `gradient` and `kalman` need.
 //! `confidence` also needs [`Observation::with_deformation`] and [`Observation::with_scales`]
 //! (or scales given at construction); `one-feature` reads the scales when given (all 1
-//! otherwise). A learner that needs a field that was not given refuses the observation with
+//! otherwise). `passive-aggressive` needs [`Observation::with_efficiency_change`]. A learner
+//! that needs a field that was not given refuses the observation with
 //! [`Error::MissingObservation`] and changes nothing.
 
 mod confidence;
 mod gradient;
 mod kalman;
 mod one_feature;
+mod passive_aggressive;
 
 use std::fmt;
 use std::hash::{Hash, Hasher};
@@ -40,6 +45,7 @@ pub use confidence::ConfidenceLearner;
 pub use gradient::{GradientLearner, UpdateRule};
 pub use kalman::KalmanLearner;
 pub use one_feature::OneFeatureLearner;
+pub use passive_aggressive::PassiveAggressiveLearner;
 
 use crate::error::{Error, Result, check_finite};
 
@@ -74,6 +80,9 @@ pub struct Observation<'a> {
     /// s_k)^2 comparable with `deformation`; read by `one-feature` (all 1 when not given), where
     /// any per-feature range works.
     pub scales: Option<&'a [f64]>,
+    /// lambda (E(xibar) - E(xi)): the change of the cost that is not learned (efficiency).
+    /// Required by `passive-aggressive`.
+    pub efficiency_change: Option<f64>,
 }
 
 impl<'a> Observation<'a> {
@@ -84,7 +93,14 @@ impl<'a> Observation<'a> {
             corrected,
             deformation: None,
             scales: None,
+            efficiency_change: None,
         }
+    }
+
+    /// Adds lambda (E(xibar) - E(xi)) (see [`Observation::efficiency_change`]).
+    pub fn with_efficiency_change(mut self, change: f64) -> Self {
+        self.efficiency_change = Some(change);
+        self
     }
 
     /// Adds ||xibar - xi||_A^2 (see [`Observation::deformation`]).
@@ -125,6 +141,11 @@ impl<'a> Observation<'a> {
                 value: d,
                 expected: "a finite number >= 0 (a squared norm)",
             });
+        }
+        if let Some(e) = self.efficiency_change {
+            check_finite(e, || {
+                "observation efficiency change lambda (E(xibar) - E(xi))".into()
+            })?;
         }
         if let Some(scales) = self.scales {
             if scales.len() != features {
@@ -237,6 +258,11 @@ pub trait Learner: Send + Sync {
         false
     }
 
+    /// Whether this learner reads [`Observation::efficiency_change`] (passive-aggressive).
+    fn wants_efficiency(&self) -> bool {
+        false
+    }
+
     /// A copy of this learner with its state, so that a caller can step a copy and keep the
     /// original until the step is recorded.
     fn clone_box(&self) -> Box<dyn Learner>;
@@ -250,6 +276,7 @@ pub trait Learner: Send + Sync {
 /// | `kalman`, `kalman:DRIFT` | [`LearnerSpec::Kalman`] (drift 0 by default) |
 /// | `one-feature` | [`LearnerSpec::OneFeature`] |
 /// | `confidence`, `confidence:THRESHOLD` | [`LearnerSpec::Confidence`] (threshold 1 by default) |
+/// | `passive-aggressive` | [`LearnerSpec::PassiveAggressive`] |
 ///
 /// # Examples
 /// ```
@@ -283,6 +310,9 @@ pub enum LearnerSpec {
         /// larger is stricter).
         threshold: f64,
     },
+    /// The step is the smallest that makes the correction preferred,
+    /// [`PassiveAggressiveLearner`]; its rate is not tuned.
+    PassiveAggressive,
 }
 
 /// The default drift of `kalman`.
@@ -291,7 +321,13 @@ const DEFAULT_DRIFT: f64 = 0.0;
 const DEFAULT_THRESHOLD: f64 = 1.0;
 
 /// The learner names, for errors and suggestions.
-const NAMES: [&str; 4] = ["gradient", "kalman", "one-feature", "confidence"];
+const NAMES: [&str; 5] = [
+    "gradient",
+    "kalman",
+    "one-feature",
+    "confidence",
+    "passive-aggressive",
+];
 
 impl LearnerSpec {
     /// `kalman` with its default drift (0).
@@ -308,14 +344,21 @@ impl LearnerSpec {
         }
     }
 
-    /// The four learners with their default parameters, for help texts and errors.
+    /// The learners with their default parameters, for help texts and errors.
     pub fn all() -> Vec<LearnerSpec> {
         vec![
             LearnerSpec::Gradient,
             LearnerSpec::kalman(),
             LearnerSpec::OneFeature,
             LearnerSpec::confidence(),
+            LearnerSpec::PassiveAggressive,
         ]
+    }
+
+    /// Whether the experiment sweeps tune this learner's rate beta (every learner but
+    /// `passive-aggressive`, which runs at beta = 1: its step is set by each correction).
+    pub fn tunes_rate(&self) -> bool {
+        !matches!(self, LearnerSpec::PassiveAggressive)
     }
 
     /// A stable name: `gradient`, `kalman`, `one-feature`, `confidence`, with a `:PARAM` suffix
@@ -334,6 +377,7 @@ impl LearnerSpec {
                 "confidence".into()
             }
             LearnerSpec::Confidence { threshold } => format!("confidence:{threshold}"),
+            LearnerSpec::PassiveAggressive => "passive-aggressive".into(),
         }
     }
 
@@ -381,6 +425,9 @@ impl LearnerSpec {
                     .with_initial(initial)?
                     .with_threshold(threshold)?,
             ),
+            LearnerSpec::PassiveAggressive => {
+                Box::new(PassiveAggressiveLearner::new(features, beta)?.with_initial(initial)?)
+            }
         })
     }
 }
@@ -389,7 +436,8 @@ impl PartialEq for LearnerSpec {
     fn eq(&self, other: &Self) -> bool {
         match (self, other) {
             (LearnerSpec::Gradient, LearnerSpec::Gradient)
-            | (LearnerSpec::OneFeature, LearnerSpec::OneFeature) => true,
+            | (LearnerSpec::OneFeature, LearnerSpec::OneFeature)
+            | (LearnerSpec::PassiveAggressive, LearnerSpec::PassiveAggressive) => true,
             (LearnerSpec::Kalman { drift: a }, LearnerSpec::Kalman { drift: b })
             | (
                 LearnerSpec::Confidence { threshold: a },
@@ -410,7 +458,7 @@ impl Hash for LearnerSpec {
             LearnerSpec::Kalman { drift: p } | LearnerSpec::Confidence { threshold: p } => {
                 p.to_bits().hash(state)
             }
-            LearnerSpec::Gradient | LearnerSpec::OneFeature => {}
+            LearnerSpec::Gradient | LearnerSpec::OneFeature | LearnerSpec::PassiveAggressive => {}
         }
     }
 }
@@ -423,7 +471,8 @@ impl fmt::Display for LearnerSpec {
 
 impl FromStr for LearnerSpec {
     type Err = Error;
-    /// Parses `gradient`, `kalman[:DRIFT]`, `one-feature`, `confidence[:THRESHOLD]`.
+    /// Parses `gradient`, `kalman[:DRIFT]`, `one-feature`, `confidence[:THRESHOLD]`,
+    /// `passive-aggressive`.
     fn from_str(s: &str) -> Result<Self> {
         let text = s.trim();
         let (name, param) = match text.split_once(':') {
@@ -454,6 +503,7 @@ impl FromStr for LearnerSpec {
         let spec = match name {
             "gradient" => no_param(LearnerSpec::Gradient)?,
             "one-feature" => no_param(LearnerSpec::OneFeature)?,
+            "passive-aggressive" => no_param(LearnerSpec::PassiveAggressive)?,
             "kalman" => LearnerSpec::Kalman {
                 drift: number("drift", "a number >= 0, e.g. kalman:0.01")?.unwrap_or(DEFAULT_DRIFT),
             },

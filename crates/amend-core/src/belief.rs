@@ -1,0 +1,442 @@
+//! The adaptive interpretation's belief over candidate norms, learned from the person's own
+//! corrections.
+//!
+//! Each correction is a point the person's intended trajectory xi* passes through. Read as a
+//! Gaussian process, a norm A is a prior over how xi* departs from the robot's trajectory: the
+//! deviation of every joint, xi*_j - xi_ref,j, is drawn from N(0, s^2 K) with K = A^{-1}
+//! conditioned on the pinned start (and goal), of unknown amplitude s; the min-norm
+//! extrapolation of the paper is this prior's posterior mean. The belief is Bayesian model
+//! comparison between the candidates' priors given every corrected point so far:
+//!
+//! ```text
+//! r_j = (q_s[j] - xi_ref(i_s)[j])_s        the corrected points' deviations, joint j
+//! K_S = K[S, S] / mean(diag K) + eta I     S the corrected waypoints, eta the noise ratio
+//! p(r | k, eta) ~ |K_S|^{-D/2} (sum_j r_j^T K_S^{-1} r_j)^{-N/2}  N = D |S|
+//! p(r | k) = mean over eta in {1e-4, 1e-3, 1e-2, 1e-1} of p(r | k, eta)
+//! P(k | corrections) ~ p(r | k)                                    (uniform prior)
+//! ```
+//!
+//! The amplitude s is integrated out under the scale-free (Jeffreys) prior p(s) ~ 1/s, so no
+//! noise level in radians is chosen and the rule is invariant to the joints' units. eta says
+//! how far a corrected configuration may miss xi*, relative to the deviation itself; it is not
+//! chosen either but averaged over a log grid (a uniform prior on four decades). It also keeps
+//! the comparison well-posed when two corrections sit close together under a wide kernel. xi_ref is the trajectory the first correction was given on (the one the person first
+//! saw): every later correction is a point of the same deviation field, whatever the robot
+//! planned in between. With one corrected waypoint the evidence of every candidate is equal
+//! (only the amplitude is learned), so the belief starts at the prior.
+//!
+//! The interpretation is the belief's mixture of the candidates' extrapolations of the latest
+//! correction, xibar = sum_k P(k) xibar_k: the posterior mean of the intended trajectory, the
+//! Bayes choice under squared error; it meets every constraint because each xibar_k does and
+//! the weights sum to 1, and it moves smoothly as the evidence shifts rather than jumping
+//! between norms.
+
+use std::collections::BTreeMap;
+
+use nalgebra::DMatrix;
+
+use crate::constraints::{Correction, Goal};
+use crate::error::{Error, Result};
+use crate::extrapolate::extrapolate;
+use crate::norm::{DenseForm, InnerProduct, Norm};
+use crate::trajectory::Trajectory;
+
+/// The grid of eta, the corrections' noise variance as a fraction of the deviation's average
+/// variance, over which the evidence is averaged (uniform prior on log eta).
+pub const NOISE_RATIOS: [f64; 4] = [1e-4, 1e-3, 1e-2, 1e-1];
+
+/// The candidates an adaptive interpretation weighs when none are named: the paper's norms
+/// (Euclidean, velocity, the Gaussian kernels of widths 1, 3 and 5) plus acceleration, the
+/// default norm list of `amend sim`.
+pub fn default_candidates() -> Vec<Norm> {
+    vec![
+        Norm::euclidean(),
+        Norm::velocity(),
+        Norm::FiniteDifference(crate::FiniteDifference::ACCELERATION),
+        Norm::rbf(1.0).expect("sigma > 0"),
+        Norm::rbf(3.0).expect("sigma > 0"),
+        Norm::rbf(5.0).expect("sigma > 0"),
+    ]
+}
+
+/// A belief over candidate norms, from the corrections seen so far.
+///
+/// # Examples
+/// Corrections that follow a smooth, wide deviation make the belief prefer the wide kernel:
+/// ```
+/// use amend_core::{Belief, Correction, Goal, Norm, Trajectory};
+/// let mut belief = Belief::new(vec![Norm::euclidean(), Norm::rbf(3.0).unwrap()]).unwrap();
+/// let xi = Trajectory::new(vec![vec![0.0]; 21]).unwrap();
+/// // The person wants the bump sin(pi t / 20); they correct waypoint 10 first,
+/// let bump = |t: usize| (std::f64::consts::PI * t as f64 / 20.0).sin();
+/// let now = belief.interpret(&xi, &[Correction::new(10, vec![bump(10)])], Goal::Fixed).unwrap();
+/// assert_eq!(belief.probabilities(), vec![0.5, 0.5]); // one point: no evidence of shape
+/// // then four more waypoints, one at a time:
+/// let mut now = now;
+/// for t in [6, 14, 3, 17] {
+///     now = belief.interpret(&now, &[Correction::new(t, vec![bump(t)])], Goal::Fixed).unwrap();
+/// }
+/// assert!(belief.probabilities()[1] > 0.9, "{:?}", belief.probabilities());
+/// assert_eq!(belief.mode(), &Norm::rbf(3.0).unwrap());
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Belief {
+    candidates: Vec<Norm>,
+    /// What the first correction fixed: the reference trajectory, the goal rule, and each
+    /// candidate's prior covariance K of the free waypoints (n x n, zero on pinned ends).
+    seen: Option<Seen>,
+    /// The latest corrected configuration of every waypoint corrected so far.
+    points: BTreeMap<usize, Vec<f64>>,
+    /// log p(r | k), up to a constant shared by all candidates (0 before any evidence).
+    log_evidence: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct Seen {
+    reference: Trajectory,
+    goal: Goal,
+    covariances: Vec<DMatrix<f64>>,
+}
+
+impl Belief {
+    /// A uniform belief over `candidates` (at least one, none twice).
+    pub fn new(candidates: Vec<Norm>) -> Result<Self> {
+        if candidates.is_empty() {
+            return Err(Error::NoCandidates);
+        }
+        for (i, a) in candidates.iter().enumerate() {
+            if let Some(j) = candidates[..i].iter().position(|b| b == a) {
+                return Err(Error::DuplicateCandidate {
+                    norm: a.to_string(),
+                    first: j,
+                    second: i,
+                });
+            }
+        }
+        let k = candidates.len();
+        Ok(Self {
+            candidates,
+            seen: None,
+            points: BTreeMap::new(),
+            log_evidence: vec![0.0; k],
+        })
+    }
+
+    /// The candidate norms, in the order of [`Belief::probabilities`].
+    pub fn candidates(&self) -> &[Norm] {
+        &self.candidates
+    }
+
+    /// log p(corrections | k) for every candidate, up to one shared constant (all 0 while
+    /// there is no evidence).
+    pub fn log_evidence(&self) -> &[f64] {
+        &self.log_evidence
+    }
+
+    /// The waypoints corrected so far, each with its latest corrected configuration.
+    pub fn points(&self) -> &BTreeMap<usize, Vec<f64>> {
+        &self.points
+    }
+
+    /// P(k | corrections) for every candidate (uniform before any evidence).
+    pub fn probabilities(&self) -> Vec<f64> {
+        let top = self
+            .log_evidence
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        let unnormalised: Vec<f64> = self.log_evidence.iter().map(|l| (l - top).exp()).collect();
+        let total: f64 = unnormalised.iter().sum();
+        unnormalised.iter().map(|u| u / total).collect()
+    }
+
+    /// The most probable candidate (the first of equals).
+    pub fn mode(&self) -> &Norm {
+        let p = self.probabilities();
+        let best = (0..p.len()).fold(0, |best, k| if p[k] > p[best] { k } else { best });
+        &self.candidates[best]
+    }
+
+    /// Adds the corrections of `xi` to the evidence, then extrapolates them under every
+    /// candidate and returns the belief's mixture of those extrapolations. Refused corrections
+    /// (or a trajectory of another shape, or another goal rule, than the first) change nothing.
+    pub fn interpret(
+        &mut self,
+        xi: &Trajectory,
+        corrections: &[Correction],
+        goal: Goal,
+    ) -> Result<Trajectory> {
+        let predictions = self
+            .candidates
+            .iter()
+            .map(|norm| extrapolate(xi, corrections, norm, goal))
+            .collect::<Result<Vec<_>>>()?;
+        let seen = match &self.seen {
+            Some(seen) => {
+                let (n, dof) = (seen.reference.len(), seen.reference.dof());
+                if (xi.len(), xi.dof()) != (n, dof) {
+                    return Err(Error::BeliefShape {
+                        n: xi.len(),
+                        dof: xi.dof(),
+                        expected_n: n,
+                        expected_dof: dof,
+                    });
+                }
+                if goal != seen.goal {
+                    return Err(Error::BeliefGoal {
+                        goal: format!("{goal:?}").to_lowercase(),
+                        expected: format!("{:?}", seen.goal).to_lowercase(),
+                    });
+                }
+                seen.clone()
+            }
+            None => Seen {
+                reference: xi.clone(),
+                goal,
+                covariances: self
+                    .candidates
+                    .iter()
+                    .map(|norm| free_covariance(norm, xi.len(), goal))
+                    .collect::<Result<Vec<_>>>()?,
+            },
+        };
+        let mut points = self.points.clone();
+        for c in corrections {
+            points.insert(c.index, c.q.clone());
+        }
+        let log_evidence = seen
+            .covariances
+            .iter()
+            .map(|k| log_evidence(k, &seen.reference, &points))
+            .collect::<Vec<_>>();
+
+        self.seen = Some(seen);
+        self.points = points;
+        self.log_evidence = log_evidence;
+        let p = self.probabilities();
+        let mut mixture = vec![0.0; xi.as_flat().len()];
+        for (weight, guess) in p.iter().zip(&predictions) {
+            for (m, v) in mixture.iter_mut().zip(guess.as_flat()) {
+                *m += weight * v;
+            }
+        }
+        let mut mixed = Trajectory::from_flat(xi.len(), xi.dof(), mixture)?;
+        // The pinned waypoints are exact in every candidate; keep them exact in the mixture
+        // (a weighted sum of equal values can round).
+        for c in corrections {
+            mixed.set_waypoint(c.index, &c.q)?;
+        }
+        mixed.set_waypoint(0, xi.start())?;
+        if goal == Goal::Fixed {
+            mixed.set_waypoint(xi.last_index(), xi.goal())?;
+        }
+        Ok(mixed)
+    }
+}
+
+/// K: the prior covariance of the waypoints that are not pinned ends, A^{-1} conditioned on
+/// the start (and the goal, when fixed) staying put; rows and columns of the pinned ends 0.
+/// A metric gives it as (A[F, F])^{-1}; a kernel G as G[F, F] - G[F, E] G[E, E]^{-1} G[E, F].
+fn free_covariance(norm: &Norm, n: usize, goal: Goal) -> Result<DMatrix<f64>> {
+    let free: Vec<usize> = match goal {
+        Goal::Fixed => (1..n - 1).collect(),
+        Goal::Free => (1..n).collect(),
+    };
+    let ends: Vec<usize> = match goal {
+        Goal::Fixed => vec![0, n - 1],
+        Goal::Free => vec![0],
+    };
+    let pick = |m: &DMatrix<f64>, rows: &[usize], cols: &[usize]| {
+        DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+    };
+    let singular = || Error::FactorisationFailed {
+        norm: norm.to_string(),
+        indices: ends.clone(),
+        row: 0,
+        pivot: 0.0,
+    };
+    let k_free = match norm.dense(n)? {
+        DenseForm::Metric(a) => pick(&a, &free, &free)
+            .cholesky()
+            .ok_or_else(singular)?
+            .inverse(),
+        DenseForm::Kernel(g) => {
+            let g_ee = pick(&g, &ends, &ends).cholesky().ok_or_else(singular)?;
+            let g_fe = pick(&g, &free, &ends);
+            pick(&g, &free, &free) - &g_fe * g_ee.solve(&g_fe.transpose())
+        }
+    };
+    let mut k = DMatrix::zeros(n, n);
+    for (a, &i) in free.iter().enumerate() {
+        for (b, &j) in free.iter().enumerate() {
+            k[(i, j)] = k_free[(a, b)];
+        }
+    }
+    Ok(k)
+}
+
+/// log p(r | k) up to a constant shared by all candidates, for the deviations of `points` from
+/// `reference` under the prior covariance `k` (see the module's documentation); 0 with fewer
+/// than two corrected waypoints, or no deviation at all, where no candidate is favoured.
+fn log_evidence(
+    k: &DMatrix<f64>,
+    reference: &Trajectory,
+    points: &BTreeMap<usize, Vec<f64>>,
+) -> f64 {
+    let indices: Vec<usize> = points.keys().copied().collect();
+    let m = indices.len();
+    if m < 2 {
+        return 0.0;
+    }
+    let free: Vec<f64> = (0..k.nrows())
+        .map(|i| k[(i, i)])
+        .filter(|&v| v > 0.0)
+        .collect();
+    let scale = free.iter().sum::<f64>() / free.len() as f64;
+    let dof = reference.dof();
+    let deviations: Vec<nalgebra::DVector<f64>> = (0..dof)
+        .map(|j| {
+            nalgebra::DVector::from_fn(m, |a, _| {
+                points[&indices[a]][j] - reference.waypoint(indices[a])[j]
+            })
+        })
+        .collect();
+    let scored = (dof * m) as f64;
+    let per_ratio: Vec<f64> = NOISE_RATIOS
+        .iter()
+        .map(|&eta| {
+            let k_s = DMatrix::from_fn(m, m, |a, b| {
+                k[(indices[a], indices[b])] / scale + if a == b { eta } else { 0.0 }
+            });
+            let Some(cholesky) = k_s.cholesky() else {
+                return f64::NEG_INFINITY;
+            };
+            let log_det: f64 = 2.0 * cholesky.l().diagonal().iter().map(|d| d.ln()).sum::<f64>();
+            let quadratic: f64 = deviations.iter().map(|r| r.dot(&cholesky.solve(r))).sum();
+            -(dof as f64) / 2.0 * log_det - scored / 2.0 * quadratic.ln()
+        })
+        .collect();
+    let deviated = deviations.iter().any(|r| r.iter().any(|&v| v != 0.0));
+    if !deviated {
+        return 0.0;
+    }
+    let top = per_ratio.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    top + (per_ratio.iter().map(|l| (l - top).exp()).sum::<f64>() / per_ratio.len() as f64).ln()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(n: usize, dof: usize) -> Trajectory {
+        Trajectory::new(vec![vec![0.0; dof]; n]).unwrap()
+    }
+
+    /// The update against a hand computation: two candidates, two joints, two corrected
+    /// waypoints of a 5-waypoint trajectory.
+    #[test]
+    fn belief_update_by_hand() {
+        let mut belief = Belief::new(vec![Norm::euclidean(), Norm::velocity()]).unwrap();
+        let xi = line(5, 2);
+        let first = belief
+            .interpret(&xi, &[Correction::new(1, vec![0.4, 0.9])], Goal::Fixed)
+            .unwrap();
+        assert_eq!(belief.probabilities(), vec![0.5, 0.5]);
+        // Uniform: the mixture of the spike (Euclidean) and the velocity tent 0, 1, 2/3, 1/3, 0.
+        for (got, expected) in first.waypoint(2).iter().zip([0.4 / 3.0, 0.3]) {
+            assert!((got - expected).abs() < 1e-15, "{got} vs {expected}");
+        }
+        belief
+            .interpret(&first, &[Correction::new(3, vec![0.2, 0.5])], Goal::Fixed)
+            .unwrap();
+        // Deviations from the first trajectory (all zero): joint 0 (0.4, 0.2), joint 1 (0.9, 0.5).
+        let r = [[0.4, 0.2], [0.9, 0.5]];
+        // log p = -(D/2) ln det K_S - (N/2) ln sum_j r_j^T K_S^{-1} r_j, D = 2, N = 4, for
+        // K_S = [[a, b], [b, a]] + eta I, averaged over the eta grid.
+        let log_p = |a: f64, b: f64| {
+            let mean: f64 = NOISE_RATIOS
+                .iter()
+                .map(|eta| {
+                    let a = a + eta;
+                    let det = a * a - b * b;
+                    let q: f64 = r
+                        .iter()
+                        .map(|r| (a * r[0] * r[0] - 2.0 * b * r[0] * r[1] + a * r[1] * r[1]) / det)
+                        .sum();
+                    (-det.ln() - 2.0 * q.ln()).exp()
+                })
+                .sum::<f64>()
+                / 4.0;
+            mean.ln()
+        };
+        // Euclidean: K = I on the interior, its mean diagonal 1.
+        let euclidean = log_p(1.0, 0.0);
+        // Velocity: A[F, F] = tridiag(-1, 2, -1) of size 3, whose inverse is
+        // [[3, 2, 1], [2, 4, 2], [1, 2, 3]] / 4, mean diagonal 10/12; waypoints 1 and 3 are its
+        // rows 0 and 2: [[3/4, 1/4], [1/4, 3/4]] / (10/12) = [[0.9, 0.3], [0.3, 0.9]].
+        let velocity = log_p(0.9, 0.3);
+        let got = belief.log_evidence();
+        assert!(
+            (got[1] - got[0] - (velocity - euclidean)).abs() < 1e-12,
+            "{got:?} vs {euclidean}, {velocity}"
+        );
+        let expected_velocity = 1.0 / (1.0 + (euclidean - velocity).exp());
+        let p = belief.probabilities();
+        assert!((p[1] - expected_velocity).abs() < 1e-12, "{p:?}");
+        assert!((p[0] + p[1] - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn mixture_keeps_the_constraints_exact() {
+        let mut belief = Belief::new(default_candidates()).unwrap();
+        let xi = Trajectory::straight_line(&[0.1, -0.3, 0.7], &[1.1, 0.2, -0.4], 21).unwrap();
+        let c = [Correction::new(7, vec![0.9, 0.8, 0.3])];
+        let xibar = belief.interpret(&xi, &c, Goal::Fixed).unwrap();
+        assert_eq!(xibar.waypoint(7), c[0].q.as_slice());
+        assert_eq!(xibar.start(), xi.start());
+        assert_eq!(xibar.goal(), xi.goal());
+    }
+
+    #[test]
+    fn bad_inputs_are_refused_and_change_nothing() {
+        assert!(
+            Belief::new(vec![])
+                .unwrap_err()
+                .to_string()
+                .contains("at least one candidate norm")
+        );
+        let err = Belief::new(vec![Norm::velocity(), Norm::euclidean(), Norm::velocity()])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("'velocity' is a candidate twice"), "{err}");
+        assert!(err.contains("positions 0 and 2"), "{err}");
+
+        let mut belief = Belief::new(vec![Norm::euclidean(), Norm::velocity()]).unwrap();
+        let xi = line(5, 2);
+        belief
+            .interpret(&xi, &[Correction::new(2, vec![1.0, 1.0])], Goal::Fixed)
+            .unwrap();
+        let before = belief.clone();
+        let err = belief
+            .interpret(&xi, &[Correction::new(4, vec![1.0, 1.0])], Goal::Fixed)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("the goal is fixed"), "{err}");
+        let err = belief
+            .interpret(
+                &line(6, 2),
+                &[Correction::new(2, vec![1.0, 1.0])],
+                Goal::Fixed,
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("6 waypoints x 2 joints"), "{err}");
+        assert!(err.contains("5 waypoints x 2 joints"), "{err}");
+        let err = belief
+            .interpret(&xi, &[Correction::new(4, vec![1.0, 1.0])], Goal::Free)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("goal free"), "{err}");
+        assert_eq!(belief, before);
+    }
+}
