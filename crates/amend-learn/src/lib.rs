@@ -28,5 +28,8 @@ pub use error::LearnError;
 pub use geometry::{Geometry, geometry};
 pub use reference::{Reference, Score};
 pub use scene_task::{PreferenceTask, SceneTask};
-pub use step::{Observed, Step, check_weights, geometry_for, learn, step};
+pub use step::{
+    BeliefState, Observed, Step, check_weights, efficiency_change_for, geometry_for, learn, step,
+    step_interpreted,
+};
 pub use task::Task;

@@ -4,7 +4,7 @@
 //! Every front end calls this: the simulated study (with a simulated user), the studio (with a
 //! person's drag), the `amend step` command, and the bindings.
 
-use amend_core::{Correction, Goal, Learner, Norm, Observation, Trajectory, Update, extrapolate};
+use amend_core::{Correction, Goal, Interpreter, Learner, Norm, Observation, Trajectory, Update};
 use amend_plan::Solution;
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +23,34 @@ pub struct Observed {
     /// The correction's geometry, for the learners that read it (else absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub geometry: Option<Geometry>,
+    /// lambda (E(xibar) - E(xi)), for the learners that read it (passive-aggressive; else
+    /// absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub efficiency_change: Option<f64>,
+}
+
+/// An adaptive interpretation's belief after a correction: each candidate norm and its
+/// probability.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BeliefState {
+    /// The candidate norms' labels.
+    pub candidates: Vec<String>,
+    /// P(norm | corrections), in the same order.
+    pub probabilities: Vec<f64>,
+    /// The most probable candidate.
+    pub mode: String,
+}
+
+impl BeliefState {
+    /// `euclidean=0.0123 velocity=0.9876 ...`: the belief in one CSV field.
+    pub fn to_field(&self) -> String {
+        self.candidates
+            .iter()
+            .zip(&self.probabilities)
+            .map(|(c, p)| format!("{c}={p:.6}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
 }
 
 /// Everything one step computed, for the caller to log.
@@ -41,6 +69,8 @@ pub struct Step {
     /// The correction's size and the features' dual gradient norms in the norm, computed only
     /// for the learners that read them (confidence, one-feature).
     pub geometry: Option<Geometry>,
+    /// lambda (E(xibar) - E(xi)), computed only for the learners that read it.
+    pub efficiency_change: Option<f64>,
     /// The weights before the correction.
     pub weights_before: Vec<f64>,
     /// The weights after it (what the new plan was made with).
@@ -52,6 +82,8 @@ pub struct Step {
     /// The new plan, warm-started from the corrected plan (and from the straight line,
     /// keeping the better).
     pub plan: Solution,
+    /// The adaptive interpretation's belief after this correction (None for a fixed norm).
+    pub belief: Option<BeliefState>,
 }
 
 /// The correction's geometry if `learner` reads it (else None, at no cost): what [`step`]
@@ -81,6 +113,9 @@ pub fn geometry_for<T: Task + ?Sized>(
 /// read it, the correction's geometry (which must then be given).
 pub fn learn(learner: &mut dyn Learner, observed: &Observed) -> Result<Update, LearnError> {
     let mut observation = Observation::new(&observed.phi, &observed.phi_corrected);
+    if let Some(e) = observed.efficiency_change {
+        observation = observation.with_efficiency_change(e);
+    }
     if let Some(g) = &observed.geometry {
         observation = observation
             .with_deformation(g.deformation)
@@ -96,6 +131,7 @@ impl Step {
             phi: self.phi.clone(),
             phi_corrected: self.phi_corrected.clone(),
             geometry: self.geometry.clone(),
+            efficiency_change: self.efficiency_change,
         }
     }
 }
@@ -120,6 +156,19 @@ pub fn check_weights<T: Task + ?Sized>(task: &T, weights: &[f64]) -> Result<(), 
     Ok(())
 }
 
+/// The efficiency change lambda (E(xibar) - E(xi)) if `learner` reads it (else None, at no
+/// cost): what [`step`] computes, and what a caller replaying stored corrections recomputes.
+pub fn efficiency_change_for<T: Task + ?Sized>(
+    learner: &dyn Learner,
+    task: &T,
+    plan: &Trajectory,
+    corrected: &Trajectory,
+) -> Option<f64> {
+    learner
+        .wants_efficiency()
+        .then(|| task.efficiency_cost(corrected) - task.efficiency_cost(plan))
+}
+
 /// One step: `corrections` of `plan` (one or more waypoints, the start and goal fixed) are
 /// extrapolated under `norm` into xibar; `learner` observes phi(xi) and phi(xibar); the task
 /// replans with the learner's new weights, warm-started from `plan`.
@@ -133,26 +182,68 @@ pub fn step<T: Task + ?Sized>(
     norm: &Norm,
     learner: &mut dyn Learner,
 ) -> Result<Step, LearnError> {
+    step_interpreted(
+        task,
+        plan,
+        corrections,
+        &mut Interpreter::Fixed(norm.clone()),
+        learner,
+    )
+}
+
+/// [`step`] with any interpretation: a fixed norm, or an adaptive belief, which takes the
+/// corrections as evidence before extrapolating them (see `amend_core::Belief`). The
+/// learner's geometry, for the learners that read it, is measured in the interpreter's norm
+/// (the belief's mode).
+///
+/// Nothing changes if the step is refused: neither the learner nor the interpreter.
+pub fn step_interpreted<T: Task + ?Sized>(
+    task: &T,
+    plan: &Trajectory,
+    corrections: &[Correction],
+    interpreter: &mut Interpreter,
+    learner: &mut dyn Learner,
+) -> Result<Step, LearnError> {
     let weights_before = learner.weights().to_vec();
     check_weights(task, &weights_before)?;
-    let corrected = extrapolate(plan, corrections, norm, Goal::Fixed)?;
+    let mut reading = interpreter.clone();
+    let corrected = reading.interpret(plan, corrections, Goal::Fixed)?;
     let observed = Observed {
         phi: task.features(plan),
         phi_corrected: task.features(&corrected),
-        geometry: geometry_for(learner, task, norm, plan, &corrected, corrections)?,
+        geometry: geometry_for(learner, task, reading.norm(), plan, &corrected, corrections)?,
+        efficiency_change: efficiency_change_for(learner, task, plan, &corrected),
     };
-    let update = learn(learner, &observed)?;
+    let mut stepped = learner.clone_box();
+    let update = learn(stepped.as_mut(), &observed)?;
+    let weights = stepped.weights().to_vec();
+    check_weights(task, &weights)?;
     let Observed {
         phi,
         phi_corrected,
         geometry,
+        efficiency_change,
     } = observed;
-    let weights = learner.weights().to_vec();
-    check_weights(task, &weights)?;
+    // Every check has passed: the learner and the interpreter move together.
+    learn(
+        learner,
+        &Observed {
+            phi: phi.clone(),
+            phi_corrected: phi_corrected.clone(),
+            geometry: geometry.clone(),
+            efficiency_change,
+        },
+    )?;
+    *interpreter = reading;
     let covariance = learner.covariance().map(|c| {
         c.row_iter()
             .map(|row| row.iter().copied().collect())
             .collect()
+    });
+    let belief = interpreter.belief().map(|b| BeliefState {
+        candidates: b.candidates().iter().map(Norm::to_string).collect(),
+        probabilities: b.probabilities(),
+        mode: b.mode().to_string(),
     });
     let plan = task.plan(&weights, Some(plan));
     Ok(Step {
@@ -161,10 +252,12 @@ pub fn step<T: Task + ?Sized>(
         phi,
         phi_corrected,
         geometry,
+        efficiency_change,
         weights_before,
         weights,
         update,
         covariance,
         plan,
+        belief,
     })
 }

@@ -48,7 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .join(" + ")
     );
     for label in &norms {
-        let norm: amend_core::Norm = label.parse()?;
+        let norm: amend_core::Interpretation = label.parse()?;
         println!("\nnorm {label}: mean normalised cost after correction 1..{CORRECTIONS}");
         let mut best = (f64::INFINITY, 0.0);
         for beta in BETAS {
@@ -59,6 +59,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     for draw in 0..DRAWS {
                         let learning = Learning {
                             norm: norm.clone(),
+                            candidates: Vec::new(),
                             learner: amend_core::LearnerSpec::Gradient,
                             beta,
                             user: SimulatedUser { model, noise: 0.03 },

@@ -1,6 +1,6 @@
 //! Experiment configurations (`experiments/*.toml`): every field, its meaning and its default.
 
-use amend_core::{LearnerSpec, Norm};
+use amend_core::{Interpretation, LearnerSpec, Norm};
 use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
@@ -30,9 +30,11 @@ pub struct ExperimentConfig {
     pub types: Vec<usize>,
     /// Instances M of each type. Default [1, 2, 3].
     pub instances: Vec<usize>,
-    /// Inner products compared. Default: the paper's euclidean, velocity, rbf:1, rbf:3,
-    /// rbf:5, plus acceleration.
-    pub norms: Vec<Norm>,
+    /// Interpretations compared: fixed norms and `adaptive` (a belief over the list's fixed
+    /// norms, learned from the corrections; `adaptive:NORM,NORM,...` names its candidates).
+    /// Default: the paper's euclidean, velocity, rbf:1, rbf:3, rbf:5, plus acceleration and
+    /// adaptive.
+    pub norms: Vec<Interpretation>,
     /// Learners compared (`gradient`, `kalman`, `one-feature`, `confidence`), in the random
     /// environments and the study alike. Default ["gradient"], the paper's.
     pub learners: Vec<LearnerSpec>,
@@ -120,8 +122,9 @@ pub struct PlannerConfig {
 pub struct StudyConfig {
     /// Whether to run it. Default true.
     pub enabled: bool,
-    /// Norms compared, as in the paper's study. Default ["euclidean", "velocity"].
-    pub norms: Vec<Norm>,
+    /// Norms compared, as in the paper's study (`adaptive` here weighs the study's fixed
+    /// norms). Default ["euclidean", "velocity"].
+    pub norms: Vec<Interpretation>,
     /// Location instructions. Default ["largest", "anywhere"].
     pub users: Vec<UserModel>,
     /// Simulated participants per (scene, user) condition; they differ by their noise draws.
@@ -133,6 +136,11 @@ pub struct StudyConfig {
     pub iterations: usize,
 }
 
+/// The fixed norms of a list of interpretations: the candidates of a bare `adaptive` in it.
+pub fn fixed_norms(list: &[Interpretation]) -> Vec<Norm> {
+    list.iter().filter_map(|i| i.fixed().cloned()).collect()
+}
+
 impl Default for ExperimentConfig {
     fn default() -> Self {
         Self {
@@ -142,14 +150,11 @@ impl Default for ExperimentConfig {
             environments: 25,
             types: vec![1, 3, 5],
             instances: vec![1, 2, 3],
-            norms: vec![
-                Norm::euclidean(),
-                Norm::velocity(),
-                Norm::FiniteDifference(amend_core::FiniteDifference::ACCELERATION),
-                Norm::rbf(1.0).expect("sigma > 0"),
-                Norm::rbf(3.0).expect("sigma > 0"),
-                Norm::rbf(5.0).expect("sigma > 0"),
-            ],
+            norms: amend_core::default_candidates()
+                .into_iter()
+                .map(Interpretation::Fixed)
+                .chain([Interpretation::adaptive()])
+                .collect(),
             learners: vec![LearnerSpec::Gradient],
             hidden: vec![0],
             users: vec![UserModel::Largest],
@@ -188,7 +193,10 @@ impl Default for StudyConfig {
     fn default() -> Self {
         Self {
             enabled: true,
-            norms: vec![Norm::euclidean(), Norm::velocity()],
+            norms: vec![
+                Interpretation::Fixed(Norm::euclidean()),
+                Interpretation::Fixed(Norm::velocity()),
+            ],
             users: vec![UserModel::Largest, UserModel::Anywhere],
             participants: 6,
             noise: 0.03,
@@ -275,6 +283,13 @@ impl ExperimentConfig {
                 .find(|(k, n)| norms[..*k].contains(n))
             {
                 return bad(field, format!("'{}' twice", twice.1), "each norm once");
+            }
+            if norms.contains(&Interpretation::adaptive()) && fixed_norms(norms).is_empty() {
+                return bad(
+                    field,
+                    format!("{:?}", norms.iter().map(|n| n.to_string()).collect::<Vec<_>>()),
+                    "fixed norms beside a bare 'adaptive' (it weighs the list's fixed norms), or candidates named: adaptive:euclidean,velocity",
+                );
             }
         }
         if self.learners.is_empty() {
@@ -379,6 +394,14 @@ mod tests {
             (
                 "norms = [\"velocity\", \"velocity\"]",
                 "norms is 'velocity' twice",
+            ),
+            (
+                "norms = [\"adaptive\"]",
+                "fixed norms beside a bare 'adaptive'",
+            ),
+            (
+                "norms = [\"adaptive:velocity,velocity\"]",
+                "'velocity' is a candidate twice",
             ),
             ("users = [\"lazy\"]", "unknown variant `lazy`"),
             ("types = []", "types is []"),

@@ -421,10 +421,13 @@ pub fn draw_figures<W: World>(
             labels.push(&r.norm);
         }
     }
-    let norms = labels
+    // The propagation and example figures show fixed norms (an adaptive one has no single
+    // profile: it mixes them).
+    let interpretations = labels
         .iter()
         .map(|label| label.parse())
-        .collect::<Result<Vec<amend_core::Norm>, _>>()?;
+        .collect::<Result<Vec<amend_core::Interpretation>, _>>()?;
+    let norms = crate::config::fixed_norms(&interpretations);
     if let Some(p) = world.propagation_curves(&norms)? {
         written.extend(figures::propagation_figure(&p.curves, p.at, &out)?);
     }

@@ -77,7 +77,7 @@ impl Look {
 /// the finite differences solid, the kernels dashed. The first six colours are Okabe and Ito's,
 /// which stay apart for the common colour-vision deficiencies (and, dashed or not, the kernels
 /// never share a colour with a finite difference); the last two a purple and a brown.
-const NORM_LOOKS: [(&str, Look); 8] = [
+const NORM_LOOKS: [(&str, Look); 9] = [
     ("euclidean", Look::solid(RGBColor(0, 114, 178))),
     ("velocity", Look::solid(RGBColor(230, 159, 0))),
     ("acceleration", Look::solid(RGBColor(0, 158, 115))),
@@ -86,14 +86,24 @@ const NORM_LOOKS: [(&str, Look); 8] = [
     ("rbf:2", Look::dashed(RGBColor(86, 180, 233))),
     ("rbf:3", Look::dashed(RGBColor(120, 80, 160))),
     ("rbf:5", Look::dashed(RGBColor(140, 100, 60))),
+    // The interpretation that learns the norm: black and thicker, drawn over the fixed ones.
+    (
+        "adaptive",
+        Look {
+            colour: RGBColor(0, 0, 0),
+            width: 3,
+            dashed: false,
+        },
+    ),
 ];
 
 /// Every learner in one colour in the learners figure.
-const LEARNER_LOOKS: [(&str, Look); 4] = [
+const LEARNER_LOOKS: [(&str, Look); 5] = [
     ("gradient", Look::solid(RGBColor(0, 114, 178))),
     ("kalman", Look::solid(RGBColor(230, 159, 0))),
     ("one-feature", Look::solid(RGBColor(0, 158, 115))),
     ("confidence", Look::solid(RGBColor(213, 94, 0))),
+    ("passive-aggressive", Look::solid(RGBColor(120, 80, 160))),
 ];
 
 /// For a label in neither table (another kernel width, a new learner): dashed, in one of these,

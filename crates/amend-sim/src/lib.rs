@@ -6,6 +6,7 @@ pub mod config;
 mod error;
 pub mod experiment;
 pub mod figures;
+pub mod in_memory;
 pub mod planning_set;
 pub mod results;
 pub mod robot_world;

@@ -72,6 +72,13 @@ pub struct ResultRow {
     pub update_alignment: Option<f64>,
     /// ||xibar - xi*|| / ||xi - xi*|| of the correction that led here.
     pub interpretation_error: Option<f64>,
+    /// The adaptive interpretation's most probable norm after the correction that led here
+    /// (else empty).
+    #[serde(default)]
+    pub belief_mode: Option<String>,
+    /// Its belief then, `norm=probability` space-separated (else empty).
+    #[serde(default)]
+    pub belief: Option<String>,
 }
 
 fn spaced(values: &[f64]) -> String {
@@ -133,6 +140,8 @@ impl ResultRow {
             weight_sd: record.weight_sd.as_deref().map(spaced),
             update_alignment: record.update_alignment,
             interpretation_error: record.interpretation_error,
+            belief_mode: record.belief_mode.clone(),
+            belief: record.belief.clone(),
         }
     }
 
@@ -267,7 +276,7 @@ impl Appender {
 }
 
 /// The CSV header, in field order.
-pub const HEADER: [&str; 24] = [
+pub const HEADER: [&str; 26] = [
     "experiment",
     "scene",
     "types",
@@ -292,6 +301,8 @@ pub const HEADER: [&str; 24] = [
     "weight_sd",
     "update_alignment",
     "interpretation_error",
+    "belief_mode",
+    "belief",
 ];
 
 #[cfg(test)]
@@ -324,6 +335,8 @@ mod tests {
             weight_sd: None,
             update_alignment: None,
             interpretation_error: None,
+            belief_mode: (iteration > 0).then(|| "velocity".into()),
+            belief: (iteration > 0).then(|| "euclidean=0.250000 velocity=0.750000".into()),
         }
     }
 
@@ -355,7 +368,7 @@ mod tests {
         appender.append(&[row(0, 0), row(0, 1)]).unwrap();
         let mut text = fs::read_to_string(&path).unwrap();
         text.push_str(
-            "sim,random,three,2,0,1,rbf:3,gradient,0.1,largest,0,0.4,1,0,0,,true,ok,,,,,,\n",
+            "sim,random,three,2,0,1,rbf:3,gradient,0.1,largest,0,0.4,1,0,0,,true,ok,,,,,,,,\n",
         );
         fs::write(&path, &text).unwrap();
         let err = read_rows(&path).unwrap_err().to_string();

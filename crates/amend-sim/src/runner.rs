@@ -2,8 +2,8 @@
 //! w_0 = 0, then N times: the user corrects, the step extrapolates, the learner observes, the
 //! task replans. Observers hear about every iteration.
 
-use amend_core::{LearnerSpec, Norm, Trajectory};
-use amend_learn::{Reference, Task, step};
+use amend_core::{Interpretation, LearnerSpec, Norm, Trajectory};
+use amend_learn::{Reference, Task, step_interpreted};
 use amend_plan::Status;
 use rand::Rng;
 use serde::Serialize;
@@ -14,8 +14,10 @@ use crate::user::SimulatedUser;
 /// One learning run's settings.
 #[derive(Debug, Clone)]
 pub struct Learning {
-    /// The inner product that interprets corrections.
-    pub norm: Norm,
+    /// How corrections are read: a fixed norm or `adaptive`.
+    pub norm: Interpretation,
+    /// The candidates of a bare `adaptive` (the experiment's fixed norms).
+    pub candidates: Vec<Norm>,
     /// The rule that turns corrections into weights.
     pub learner: LearnerSpec,
     /// The learner's rate beta.
@@ -60,6 +62,10 @@ pub struct IterationRecord {
     /// in joint space, for the correction that led here (below 1: the extrapolation is closer
     /// to the optimum than the plan it corrected; the paper's H2, measured objectively).
     pub interpretation_error: Option<f64>,
+    /// The adaptive interpretation's most probable norm after the correction that led here.
+    pub belief_mode: Option<String>,
+    /// Its belief after that correction, `norm=probability` space-separated.
+    pub belief: Option<String>,
     /// xi_i, the plan (kept in memory for figures and the page; not written to the CSV).
     #[serde(skip)]
     pub plan: Trajectory,
@@ -104,6 +110,7 @@ pub fn run<T: Task + ?Sized, R: Rng>(
     let mut learner = learning
         .learner
         .build(features, learning.beta, &vec![0.0; features])?;
+    let mut interpreter = learning.norm.start(&learning.candidates)?;
     let mut records: Vec<IterationRecord> = Vec::with_capacity(learning.iterations + 1);
     let mut regret = 0.0;
     let mut planned = task.plan(learner.weights(), None);
@@ -133,6 +140,12 @@ pub fn run<T: Task + ?Sized, R: Rng>(
             }),
             update_alignment: alignment,
             interpretation_error: interpretation,
+            belief_mode: last
+                .as_ref()
+                .and_then(|s| s.belief.as_ref().map(|b| b.mode.clone())),
+            belief: last
+                .as_ref()
+                .and_then(|s| s.belief.as_ref().map(|b| b.to_field())),
             plan: planned.trajectory.clone(),
         };
         observer.iteration(&record);
@@ -145,11 +158,11 @@ pub fn run<T: Task + ?Sized, R: Rng>(
         let correction = learning
             .user
             .correct(task, &reference.truth, &reference.optimal, xi, rng);
-        let outcome = step(
+        let outcome = step_interpreted(
             task,
             xi,
             std::slice::from_ref(&correction),
-            &learning.norm,
+            &mut interpreter,
             learner.as_mut(),
         )?;
         let towards: Vec<f64> = phi_optimal

@@ -4,14 +4,14 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use amend_core::{LearnerSpec, Norm};
+use amend_core::{Interpretation, LearnerSpec, Norm};
 use amend_learn::{Reference, Task};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ExperimentConfig, TuningCriterion, TuningScope};
+use crate::config::{ExperimentConfig, TuningCriterion, TuningScope, fixed_norms};
 use crate::error::SimError;
 use crate::results::{ResultRow, UnitKey};
 use crate::runner::{IterationRecord, Learning, Silent, run};
@@ -127,7 +127,16 @@ pub fn cell_key([types, instances, hidden]: [usize; 3]) -> String {
 impl Tuning {
     /// The beta tuned for `learner` under `norm` for `job`: the study's, the job's cell's
     /// (per-cell tuning) or the shared one.
-    pub fn beta(&self, job: &Job, learner: &LearnerSpec, norm: &Norm) -> Result<f64, SimError> {
+    /// A learner whose rate is not tuned ([`LearnerSpec::tunes_rate`]) runs at beta = 1.
+    pub fn beta(
+        &self,
+        job: &Job,
+        learner: &LearnerSpec,
+        norm: &Interpretation,
+    ) -> Result<f64, SimError> {
+        if !learner.tunes_rate() {
+            return Ok(1.0);
+        }
         let chosen = if job.scene.is_some() {
             &self.study
         } else if self.per_cell.is_empty() {
@@ -205,16 +214,18 @@ pub struct Job {
     pub environment: usize,
     /// Seeds the environment.
     pub seed: u64,
-    /// The runs: (norm, learner, user model).
-    pub runs: Vec<(Norm, LearnerSpec, UserModel)>,
+    /// The runs: (interpretation, learner, user model).
+    pub runs: Vec<(Interpretation, LearnerSpec, UserModel)>,
+    /// The candidates of a bare `adaptive`: the fixed norms of the job's list.
+    pub candidates: Vec<Norm>,
 }
 
 /// Every (norm, learner, user) combination, in config order.
 fn combinations(
-    norms: &[Norm],
+    norms: &[Interpretation],
     learners: &[LearnerSpec],
     users: &[UserModel],
-) -> Vec<(Norm, LearnerSpec, UserModel)> {
+) -> Vec<(Interpretation, LearnerSpec, UserModel)> {
     let mut runs = Vec::new();
     for norm in norms {
         for learner in learners {
@@ -253,6 +264,7 @@ pub fn evaluation_jobs(config: &ExperimentConfig, study_scenes: &[String]) -> Ve
                         environment: e,
                         seed: environment_seed(config.seed, "environment", k, m, h, e),
                         runs: sim_runs.clone(),
+                        candidates: fixed_norms(&config.norms),
                     });
                 }
             }
@@ -271,6 +283,7 @@ pub fn evaluation_jobs(config: &ExperimentConfig, study_scenes: &[String]) -> Ve
                         environment: p,
                         seed: derive(config.seed, "participant", &[s as u64, p as u64]),
                         runs: combinations(&config.study.norms, &config.learners, &[user]),
+                        candidates: fixed_norms(&config.study.norms),
                     });
                 }
             }
@@ -309,7 +322,8 @@ fn rows_of(key: &UnitKey, beta: f64, records: &[IterationRecord]) -> Vec<ResultR
 /// What every tuning run of one environment shares.
 struct Grid<'a> {
     experiment: &'a str,
-    combinations: &'a [(Norm, LearnerSpec)],
+    combinations: &'a [(Interpretation, LearnerSpec)],
+    candidates: Vec<Norm>,
     betas: &'a [f64],
     user: SimulatedUser,
     iterations: usize,
@@ -332,6 +346,7 @@ impl Grid<'_> {
             for &beta in self.betas {
                 let learning = Learning {
                     norm: norm.clone(),
+                    candidates: self.candidates.clone(),
                     learner: learner.clone(),
                     beta,
                     user: self.user,
@@ -426,10 +441,19 @@ fn choose(
     (chosen, per_cell, scores)
 }
 
-fn norm_learner_pairs(norms: &[Norm], learners: &[LearnerSpec]) -> Vec<(Norm, LearnerSpec)> {
+/// The (interpretation, learner) pairs whose rate is tuned.
+fn norm_learner_pairs(
+    norms: &[Interpretation],
+    learners: &[LearnerSpec],
+) -> Vec<(Interpretation, LearnerSpec)> {
     norms
         .iter()
-        .flat_map(|n| learners.iter().map(move |l| (n.clone(), l.clone())))
+        .flat_map(|n| {
+            learners
+                .iter()
+                .filter(|l| l.tunes_rate())
+                .map(move |l| (n.clone(), l.clone()))
+        })
         .collect()
 }
 
@@ -475,6 +499,7 @@ pub fn tune<W: World>(
     let sim_grid = Grid {
         experiment: "sim",
         combinations: &sim_pairs,
+        candidates: fixed_norms(&config.norms),
         betas: &betas,
         user: SimulatedUser {
             model: config.users[0],
@@ -501,6 +526,7 @@ pub fn tune<W: World>(
     let study_grid = Grid {
         experiment: "study",
         combinations: &study_pairs,
+        candidates: fixed_norms(&config.study.norms),
         betas: &betas,
         user: SimulatedUser {
             model: UserModel::Largest,
@@ -606,6 +632,7 @@ pub fn evaluate<W: World>(
                         let beta = tuning.beta(job, learner, norm)?;
                         let learning = Learning {
                             norm: norm.clone(),
+                            candidates: job.candidates.clone(),
                             learner: learner.clone(),
                             beta,
                             user: SimulatedUser {

@@ -155,10 +155,17 @@ impl SessionLearner {
                 &o.corrected,
                 std::slice::from_ref(&o.correction),
             )?;
+            let efficiency_change = amend_learn::efficiency_change_for(
+                current.learner.as_ref(),
+                world.task(),
+                &o.plan,
+                &o.corrected,
+            );
             let observed = amend_learn::Observed {
                 phi: o.phi.clone(),
                 phi_corrected: o.phi_corrected.clone(),
                 geometry,
+                efficiency_change,
             };
             amend_learn::learn(current.learner.as_mut(), &observed)?;
             if current.learner.weights() != o.weights_after.as_slice() {
