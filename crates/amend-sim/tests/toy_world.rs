@@ -589,3 +589,74 @@ fn tuning_per_cell_and_by_other_criteria() {
         }
     }
 }
+
+/// `adaptive` runs beside the fixed norms: its rows carry a belief over exactly those norms
+/// (summing to 1, its mode the most probable), the fixed norms' rows none; it is tuned like a
+/// norm, and `passive-aggressive` is not tuned at all (beta 1 in every row).
+#[test]
+fn the_adaptive_interpretation_and_the_untuned_learner_run_in_a_sweep() {
+    let world = ToyWorld { n: 9 };
+    let text = r#"
+        seed = 5
+        waypoints = 9
+        iterations = 4
+        environments = 2
+        types = [2]
+        instances = [1]
+        norms = ["euclidean", "velocity", "adaptive"]
+        learners = ["gradient", "passive-aggressive"]
+        [tuning]
+        beta_min = 0.1
+        beta_max = 1.0
+        beta_count = 2
+        [planner]
+        restarts = 2
+        [study]
+        enabled = false
+    "#;
+    let config = ExperimentConfig::from_toml_str(text, "adaptive.toml").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let summary = whole_run(&world, &config, dir.path()).unwrap();
+    assert_eq!(summary.tuning.chosen["gradient"].len(), 3);
+    assert!(!summary.tuning.chosen.contains_key("passive-aggressive"));
+    let rows = load_rows(dir.path()).unwrap();
+    assert_eq!(rows.len(), 2 * 3 * 2 * 5);
+    for r in &rows {
+        if r.learner == "passive-aggressive" {
+            assert_eq!(r.beta, 1.0, "{r:?}");
+        }
+        let adaptive_after_a_correction = r.norm == "adaptive" && r.iteration > 0;
+        assert_eq!(r.belief.is_some(), adaptive_after_a_correction, "{r:?}");
+        assert_eq!(
+            r.belief_mode.is_some(),
+            adaptive_after_a_correction,
+            "{r:?}"
+        );
+        if let Some(belief) = &r.belief {
+            let pairs: Vec<(&str, f64)> = belief
+                .split(' ')
+                .map(|p| {
+                    let (norm, value) = p.split_once('=').unwrap();
+                    (norm, value.parse().unwrap())
+                })
+                .collect();
+            let names: Vec<&str> = pairs.iter().map(|p| p.0).collect();
+            assert_eq!(names, ["euclidean", "velocity"], "{r:?}");
+            let total: f64 = pairs.iter().map(|p| p.1).sum();
+            assert!((total - 1.0).abs() < 1e-5, "{r:?}");
+            let top = pairs
+                .iter()
+                .fold(pairs[0], |a, b| if b.1 > a.1 { *b } else { a });
+            assert_eq!(r.belief_mode.as_deref(), Some(top.0), "{r:?}");
+        }
+    }
+    // The first correction carries no evidence of shape: a uniform belief.
+    let first = rows
+        .iter()
+        .find(|r| r.norm == "adaptive" && r.iteration == 1)
+        .unwrap();
+    assert_eq!(
+        first.belief.as_deref(),
+        Some("euclidean=0.500000 velocity=0.500000")
+    );
+}

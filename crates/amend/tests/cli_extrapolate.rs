@@ -334,3 +334,86 @@ fn propagation_prints_json_and_csv() {
             .contains("goal is fixed")
     );
 }
+
+/// `--norm adaptive` with a history: the corrections follow a wide bump, so the belief ends on
+/// the wide kernel; the answer passes through the correction; the belief sums to 1.
+#[test]
+fn adaptive_learns_the_norm_from_a_history() {
+    let bump = |t: usize| (std::f64::consts::PI * t as f64 / 20.0).sin();
+    let zeros = serde_json::json!({"waypoints": vec![vec![0.0]; 21]});
+    let history: Vec<serde_json::Value> = [10, 6, 14, 3]
+        .iter()
+        .map(|&t| {
+            serde_json::json!({"trajectory": zeros, "corrections": [{"index": t, "q": [bump(t)]}]})
+        })
+        .collect();
+    let request = serde_json::json!({
+        "trajectory": zeros,
+        "corrections": [{"index": 17, "q": [bump(17)]}],
+        "history": history,
+    });
+    let (ok, stdout, stderr) = extrapolate(
+        &["--norm", "adaptive:euclidean,rbf:3"],
+        &request.to_string(),
+    );
+    assert!(ok, "{stderr}");
+    let value: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(value["belief"]["mode"], "rbf:3", "{stdout}");
+    assert_eq!(
+        value["belief"]["candidates"],
+        serde_json::json!(["euclidean", "rbf:3"])
+    );
+    let p: Vec<f64> = value["belief"]["probabilities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(
+        (p.iter().sum::<f64>() - 1.0).abs() < 1e-12 && p[1] > 0.9,
+        "{p:?}"
+    );
+    assert_eq!(
+        value["trajectory"]["waypoints"][17][0].as_f64(),
+        Some(bump(17))
+    );
+
+    // A fixed norm does not read a history; a bad history entry is named.
+    let (ok, _, stderr) = extrapolate(&["--norm", "velocity"], &request.to_string());
+    assert!(
+        !ok && stderr.contains("only --norm adaptive reads"),
+        "{stderr}"
+    );
+    let bad = serde_json::json!({
+        "trajectory": zeros,
+        "corrections": [{"index": 17, "q": [0.1]}],
+        "history": [{"trajectory": zeros, "corrections": [{"index": 20, "q": [0.1]}]}],
+    });
+    refused(
+        &["--norm", "adaptive"],
+        &bad.to_string(),
+        &["history entry 0 is refused", "the goal is fixed"],
+    );
+    refused(
+        &["--norm", "adaptive:velocity,velocity"],
+        &request.to_string(),
+        &["'velocity' is a candidate twice"],
+    );
+    let (ok, _, stderr) = amend()
+        .args([
+            "propagation",
+            "--norm",
+            "adaptive",
+            "--waypoints",
+            "9",
+            "--at",
+            "4",
+        ])
+        .output()
+        .map(|o| (o.status.success(), (), String::from_utf8(o.stderr).unwrap()))
+        .unwrap();
+    assert!(
+        !ok && stderr.contains("does not take: give a fixed norm"),
+        "{stderr}"
+    );
+}

@@ -2,8 +2,8 @@
 
 use std::io::Read;
 
-use amend_core::{Correction, Goal, Trajectory, extrapolate};
-use anyhow::{Context, Result};
+use amend_core::{Correction, Goal, Norm, Trajectory};
+use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
 use super::norm_arg::NormArgs;
@@ -16,6 +16,12 @@ use super::norm_arg::NormArgs;
 /// --free-goal, the goal) held fixed.
 ///
 /// Example: echo '{"trajectory":{"waypoints":[[0],[0],[0],[0],[0]]},"corrections":[{"index":2,"q":[1]}]}' | amend extrapolate --norm velocity
+///
+/// With --norm adaptive (or adaptive:NORM,NORM,..., default candidates euclidean, velocity,
+/// acceleration, rbf:1, rbf:3, rbf:5), the norm is learned from the person's corrections: the
+/// request may carry "history", the earlier corrections in order, each with the trajectory it
+/// was given on ([{"trajectory": {...}, "corrections": [...]}, ...]); the answer adds "belief",
+/// each candidate's probability after them all and this one (docs/ADAPTIVE.md).
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment)]
 pub struct Args {
@@ -32,16 +38,37 @@ pub struct Args {
 struct Request {
     trajectory: Trajectory,
     corrections: Vec<Correction>,
+    /// Earlier corrections, oldest first, for an adaptive interpretation.
+    #[serde(default)]
+    history: Vec<Earlier>,
+}
+
+/// One earlier correction and the trajectory it corrected.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Earlier {
+    trajectory: Trajectory,
+    corrections: Vec<Correction>,
 }
 
 #[derive(Serialize)]
 struct Response {
     trajectory: Trajectory,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    belief: Option<Belief>,
+}
+
+/// An adaptive interpretation's belief after the corrections.
+#[derive(Serialize)]
+struct Belief {
+    candidates: Vec<String>,
+    probabilities: Vec<f64>,
+    mode: String,
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<()> {
-    let norm = args.norm.build()?;
+    let interpretation = args.norm.build_interpretation()?;
     let mut text = String::new();
     std::io::stdin()
         .read_to_string(&mut text)
@@ -53,6 +80,24 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         Goal::Fixed
     };
-    let trajectory = extrapolate(&request.trajectory, &request.corrections, &norm, goal)?;
-    super::print_all(&serde_json::to_string(&Response { trajectory })?)
+    let mut interpreter = interpretation.start(&[])?;
+    if !request.history.is_empty() && interpreter.belief().is_none() {
+        bail!(
+            "the request has a history of {} earlier corrections, which only --norm adaptive reads: a fixed norm ({}) extrapolates each correction alone",
+            request.history.len(),
+            args.norm.norm
+        );
+    }
+    for (k, earlier) in request.history.iter().enumerate() {
+        interpreter
+            .interpret(&earlier.trajectory, &earlier.corrections, goal)
+            .with_context(|| format!("history entry {k} is refused"))?;
+    }
+    let trajectory = interpreter.interpret(&request.trajectory, &request.corrections, goal)?;
+    let belief = interpreter.belief().map(|b| Belief {
+        candidates: b.candidates().iter().map(Norm::to_string).collect(),
+        probabilities: b.probabilities(),
+        mode: b.mode().to_string(),
+    });
+    super::print_all(&serde_json::to_string(&Response { trajectory, belief })?)
 }

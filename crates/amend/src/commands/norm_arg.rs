@@ -2,14 +2,15 @@
 
 use std::path::PathBuf;
 
-use amend_core::{CustomKernel, CustomMetric, Norm};
+use amend_core::{CustomKernel, CustomMetric, Interpretation, Norm};
 use anyhow::{Context, Result, bail};
 
 /// Which inner product interprets a correction.
 #[derive(Debug, Clone, clap::Args)]
 pub struct NormArgs {
     /// The inner product: euclidean, velocity, acceleration, jerk, rbf:SIGMA (sigma in
-    /// waypoints, e.g. rbf:3), or custom-a / custom-kernel with --matrix.
+    /// waypoints, e.g. rbf:3), or custom-a / custom-kernel with --matrix; for extrapolate also
+    /// adaptive or adaptive:NORM,NORM,... (learned from a history of corrections).
     #[arg(long, value_name = "NORM")]
     pub norm: String,
 
@@ -20,8 +21,29 @@ pub struct NormArgs {
 }
 
 impl NormArgs {
+    /// The interpretation these arguments name: a fixed norm as [`NormArgs::build`] reads it,
+    /// or `adaptive[:NORM,NORM,...]`, for the commands that take a history of corrections.
+    pub fn build_interpretation(&self) -> Result<Interpretation> {
+        if self.norm.trim().starts_with("adaptive") {
+            if self.matrix.is_some() {
+                bail!(
+                    "--matrix is only for --norm custom-a or custom-kernel, not for --norm {}",
+                    self.norm
+                );
+            }
+            return Ok(self.norm.parse()?);
+        }
+        Ok(Interpretation::Fixed(self.build()?))
+    }
+
     /// The norm these arguments name, with its matrix read and checked if it is custom.
     pub fn build(&self) -> Result<Norm> {
+        if self.norm.trim().starts_with("adaptive") {
+            bail!(
+                "--norm {} learns the norm from a history of corrections, which this command does not take: give a fixed norm (euclidean, velocity, acceleration, jerk, rbf:SIGMA), or use amend extrapolate with a \"history\"",
+                self.norm
+            );
+        }
         let custom = matches!(self.norm.as_str(), "custom-a" | "custom-kernel");
         match (&self.matrix, custom) {
             (None, false) => Ok(self.norm.parse()?),
