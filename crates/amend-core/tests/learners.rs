@@ -678,7 +678,10 @@ mod passive_aggressive {
             let along = -dot(&change, &d) / dot(&d, &d);
             assert!(along >= 0.0, "case {case}");
             for (c, v) in change.iter().zip(&d) {
-                assert!((c + along * v).abs() < 1e-12 * scale, "case {case}: not along d");
+                assert!(
+                    (c + along * v).abs() < 1e-12 * scale,
+                    "case {case}: not along d"
+                );
             }
             let distance = dot(&change, &change).sqrt();
             for _ in 0..10 {

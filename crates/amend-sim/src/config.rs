@@ -287,7 +287,10 @@ impl ExperimentConfig {
             if norms.contains(&Interpretation::adaptive()) && fixed_norms(norms).is_empty() {
                 return bad(
                     field,
-                    format!("{:?}", norms.iter().map(|n| n.to_string()).collect::<Vec<_>>()),
+                    format!(
+                        "{:?}",
+                        norms.iter().map(|n| n.to_string()).collect::<Vec<_>>()
+                    ),
                     "fixed norms beside a bare 'adaptive' (it weighs the list's fixed norms), or candidates named: adaptive:euclidean,velocity",
                 );
             }
