@@ -112,6 +112,9 @@ pub enum SimError {
         /// The norm.
         norm: String,
     },
+    /// A comparison of norms that cannot be made (a bad level, a test the data refuses).
+    #[error("cannot compare the norms: {0}")]
+    Compare(String),
 }
 
 impl SimError {

@@ -2,6 +2,7 @@
 //! environments, sweeps over them with results written as they finish, and the figures.
 #![warn(missing_docs)]
 
+pub mod compare;
 pub mod config;
 mod error;
 pub mod experiment;

@@ -270,6 +270,56 @@ fn a_shard_takes_the_tuning_of_sim_tune() {
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(summary["tuning_stats"]["runs"], 0, "the shard tuned again");
     assert!(summary["evaluation_stats"]["runs"].as_u64().unwrap() > 0);
+
+    // The shard's norms compared, cell by cell (the quick profile has adaptive too).
+    let out = amend()
+        .args(["sim", "compare", shard.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cells: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cells = cells.as_array().unwrap();
+    assert!(!cells.is_empty());
+    for cell in cells {
+        let k = cell["norms"].as_array().unwrap().len();
+        assert_eq!(cell["pairs"].as_array().unwrap().len(), k * (k - 1) / 2);
+        for pair in cell["pairs"].as_array().unwrap() {
+            let (p, holm) = (
+                pair["p"].as_f64().unwrap(),
+                pair["p_holm"].as_f64().unwrap(),
+            );
+            assert!((0.0..=1.0).contains(&p) && holm >= p - 1e-15, "{pair}");
+        }
+    }
+    assert!(cells.iter().any(|c| {
+        c["norms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|n| n["norm"] == "adaptive")
+    }));
+    refused(
+        &[
+            "sim",
+            "compare",
+            shard.to_str().unwrap(),
+            "--learner",
+            "nobody",
+        ],
+        &["has no runs of learner 'nobody'"],
+    );
+    refused(
+        &["sim", "compare", shard.to_str().unwrap(), "--alpha", "-1"],
+        &["alpha is -1, expected a level in (0, 1)"],
+    );
+    refused(
+        &["sim", "compare", tuning.to_str().unwrap()],
+        &["results.csv"],
+    );
     let elsewhere = dir.path().join("paper");
     refused(
         &[

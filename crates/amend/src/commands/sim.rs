@@ -27,6 +27,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 ///   amend sim tune --config my.toml --out results/my-tuning   # tune once, then
 ///   amend sim --config my.toml --tuning results/my-tuning --shard 3/8 --out results/my-3
 ///   amend sim merge --out results/my results/my-shard-*
+///   amend sim compare results/paper            # which norms differ, per cell, significantly
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, args_conflicts_with_subcommands = true)]
 pub struct Args {
@@ -44,6 +45,35 @@ enum Action {
     /// Tune beta only, into --out (config.toml and tuning.json), for shards to take with
     /// --tuning DIR: N shards then do not tune N times.
     Tune(TuneArgs),
+    /// Compare the norms of a results directory cell by cell, on the same environments:
+    /// each norm's median score (mean normalised cost over iterations 1..N) with a bootstrap
+    /// 95% interval, and every pair by the Wilcoxon signed-rank test, Holm-corrected per cell.
+    /// "ties" lists the norms not significantly worse than the cell's best.
+    Compare(CompareArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct CompareArgs {
+    /// The results directory (with results.csv).
+    #[arg(value_name = "DIR")]
+    dir: PathBuf,
+
+    /// Only this learner's runs (default: every learner, each compared on its own).
+    #[arg(long, value_name = "NAME")]
+    learner: Option<String>,
+
+    /// Significance level of the Holm-corrected tests.
+    #[arg(
+        long,
+        default_value_t = 0.05,
+        value_name = "ALPHA",
+        allow_negative_numbers = true
+    )]
+    alpha: f64,
+
+    /// Print every cell, norm and pair as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Which experiment: a built-in profile or a configuration file.
@@ -269,6 +299,7 @@ fn print_summary(summary: &Summary, dir: &std::path::Path, json: bool) -> Result
 /// Runs the command.
 pub fn run(args: Args) -> Result<()> {
     match args.action {
+        Some(Action::Compare(c)) => compare_norms(&c),
         Some(Action::Merge(m)) => {
             let first = m.shards.first().expect("clap requires one");
             let text = std::fs::read_to_string(first.join("config.toml")).with_context(|| {
@@ -346,4 +377,51 @@ pub fn run(args: Args) -> Result<()> {
             print_summary(&summary, &out, run.json)
         }
     }
+}
+
+/// `amend sim compare`: the paired comparison of norms, per cell.
+fn compare_norms(args: &CompareArgs) -> Result<()> {
+    let rows = amend_sim::experiment::load_rows(&args.dir)?;
+    let rows: Vec<_> = match &args.learner {
+        Some(l) => {
+            let kept: Vec<_> = rows.into_iter().filter(|r| &r.learner == l).collect();
+            if kept.is_empty() {
+                anyhow::bail!("{} has no runs of learner '{l}'", args.dir.display());
+            }
+            kept
+        }
+        None => rows,
+    };
+    let options = amend_sim::compare::CompareOptions {
+        alpha: args.alpha,
+        ..Default::default()
+    };
+    let cells = amend_sim::compare::compare(&rows, options)?;
+    if args.json {
+        return super::print_all(&serde_json::to_string_pretty(&cells)?);
+    }
+    let mut text = format!(
+        "median over runs of the mean normalised cost over iterations 1..N [bootstrap 95% interval];\n\
+         ties: not significantly worse than the best (Wilcoxon signed-rank, Holm, alpha {})\n",
+        args.alpha
+    );
+    for c in &cells {
+        let place = if c.experiment == "sim" {
+            format!("{} x {} (hidden {})", c.types, c.instances, c.hidden)
+        } else {
+            c.scene.clone()
+        };
+        text.push_str(&format!(
+            "\n{} {place}, {}, {} user, {} runs\n",
+            c.experiment, c.learner, c.user, c.norms[0].runs
+        ));
+        for n in &c.norms {
+            text.push_str(&format!(
+                "  {:<14} {:>9.4} [{:.4}, {:.4}]\n",
+                n.norm, n.median, n.ci[0], n.ci[1]
+            ));
+        }
+        text.push_str(&format!("  ties: {}\n", c.tied_with_best().join(", ")));
+    }
+    super::print_all(&text)
 }
