@@ -30,6 +30,21 @@
 //! Bayes choice under squared error; it meets every constraint because each xibar_k does and
 //! the weights sum to 1, and it moves smoothly as the evidence shifts rather than jumping
 //! between norms.
+//!
+//! A person may also be asked which of two candidates' extrapolations of a correction they
+//! meant ([`Belief::prefer`]). The answer is a pairwise comparison observed with a stated
+//! reliability r in (0.5, 1): a person who meant candidate k picks it with probability r when
+//! it is shown against another, and either of the two with probability 1/2 when k is neither.
+//! The answer "a over b" is then the likelihood
+//!
+//! ```text
+//! P(a chosen over b | k) = r (k = a),  1 - r (k = b),  1/2 (any other k)
+//! ```
+//!
+//! kept, up to the shared constant ln 1/2, as ln 2r added to a's log weight and ln 2(1 - r) to
+//! b's, the others' unchanged. Answers multiply into the posterior beside the corrections'
+//! evidence (P(k) ~ p(r | k) prod P(answer | k)); they do not change [`Belief::log_evidence`],
+//! which stays the corrections' alone, and later corrections keep them.
 
 use std::collections::BTreeMap;
 
@@ -89,6 +104,9 @@ pub struct Belief {
     points: BTreeMap<usize, Vec<f64>>,
     /// log p(r | k), up to a constant shared by all candidates (0 before any evidence).
     log_evidence: Vec<f64>,
+    /// The log likelihood of the person's answers ([`Belief::prefer`]) under each candidate,
+    /// up to a shared constant (0 before any answer).
+    log_answers: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -119,6 +137,7 @@ impl Belief {
             seen: None,
             points: BTreeMap::new(),
             log_evidence: vec![0.0; k],
+            log_answers: vec![0.0; k],
         })
     }
 
@@ -138,14 +157,19 @@ impl Belief {
         &self.points
     }
 
-    /// P(k | corrections) for every candidate (uniform before any evidence).
+    /// P(k | corrections, answers) for every candidate (uniform before any evidence).
     pub fn probabilities(&self) -> Vec<f64> {
-        let top = self
+        let log_posterior: Vec<f64> = self
             .log_evidence
+            .iter()
+            .zip(&self.log_answers)
+            .map(|(e, a)| e + a)
+            .collect();
+        let top = log_posterior
             .iter()
             .copied()
             .fold(f64::NEG_INFINITY, f64::max);
-        let unnormalised: Vec<f64> = self.log_evidence.iter().map(|l| (l - top).exp()).collect();
+        let unnormalised: Vec<f64> = log_posterior.iter().map(|l| (l - top).exp()).collect();
         let total: f64 = unnormalised.iter().sum();
         unnormalised.iter().map(|u| u / total).collect()
     }
@@ -155,6 +179,51 @@ impl Belief {
         let p = self.probabilities();
         let best = (0..p.len()).fold(0, |best, k| if p[k] > p[best] { k } else { best });
         &self.candidates[best]
+    }
+
+    /// Records the person's answer to "which of these two did you mean?": candidate `chosen`
+    /// over candidate `over`, an answer that is right with probability `reliability` (in
+    /// (0.5, 1); see the module's documentation for the likelihood). A refused answer (an
+    /// index out of range, the same candidate twice, a reliability outside (0.5, 1)) changes
+    /// nothing.
+    ///
+    /// # Examples
+    /// ```
+    /// use amend_core::{Belief, Norm};
+    /// let mut belief = Belief::new(vec![Norm::euclidean(), Norm::velocity()]).unwrap();
+    /// belief.prefer(1, 0, 0.9).unwrap();
+    /// let p = belief.probabilities();
+    /// assert!((p[1] - 0.9).abs() < 1e-12, "{p:?}"); // from 1/2 each: 0.9 / (0.9 + 0.1)
+    /// assert!(belief.prefer(1, 1, 0.9).is_err());
+    /// ```
+    pub fn prefer(&mut self, chosen: usize, over: usize, reliability: f64) -> Result<()> {
+        let k = self.candidates.len();
+        for (what, index) in [("chosen", chosen), ("over", over)] {
+            if index >= k {
+                return Err(Error::InvalidSetting {
+                    what: format!("{what} (an index into the belief's {k} candidates)"),
+                    value: index as f64,
+                    expected: "an index below the number of candidates",
+                });
+            }
+        }
+        if chosen == over {
+            return Err(Error::InvalidSetting {
+                what: "over (the candidate not chosen)".into(),
+                value: over as f64,
+                expected: "another candidate than the chosen one",
+            });
+        }
+        if !(reliability > 0.5 && reliability < 1.0) {
+            return Err(Error::InvalidSetting {
+                what: "the answer's reliability".into(),
+                value: reliability,
+                expected: "a probability in (0.5, 1): above chance, below certainty",
+            });
+        }
+        self.log_answers[chosen] += (2.0 * reliability).ln();
+        self.log_answers[over] += (2.0 * (1.0 - reliability)).ln();
+        Ok(())
     }
 
     /// Adds the corrections of `xi` to the evidence, then extrapolates them under every
@@ -384,6 +453,81 @@ mod tests {
         let p = belief.probabilities();
         assert!((p[1] - expected_velocity).abs() < 1e-12, "{p:?}");
         assert!((p[0] + p[1] - 1.0).abs() < 1e-15);
+    }
+
+    /// Answers against a hand computation: three candidates, two answers, then corrections.
+    #[test]
+    fn answers_by_hand() {
+        let candidates = vec![Norm::euclidean(), Norm::velocity(), Norm::rbf(3.0).unwrap()];
+        let mut belief = Belief::new(candidates).unwrap();
+        // rbf:3 over Euclidean, reliability 0.8: the likelihoods (0.2, 1/2, 0.8) times 2 are
+        // (0.4, 1, 1.6) on the uniform prior, total 3.
+        belief.prefer(2, 0, 0.8).unwrap();
+        let expected = [0.4 / 3.0, 1.0 / 3.0, 1.6 / 3.0];
+        for (p, e) in belief.probabilities().iter().zip(expected) {
+            assert!((p - e).abs() < 1e-15, "{p} vs {e}");
+        }
+        // Velocity over rbf:3, reliability 0.9: (0.4, 1.8, 0.32), total 2.52.
+        belief.prefer(1, 2, 0.9).unwrap();
+        let answers = [0.4, 1.8, 0.32];
+        for (p, a) in belief.probabilities().iter().zip(answers) {
+            assert!((p - a / 2.52).abs() < 1e-15, "{p} vs {}", a / 2.52);
+        }
+        assert_eq!(
+            belief.log_evidence(),
+            &[0.0; 3],
+            "answers are not corrections"
+        );
+        // Two corrected points: the posterior is the corrections' evidence times the answers'.
+        let xi = line(7, 1);
+        let first = belief
+            .interpret(&xi, &[Correction::new(2, vec![0.5])], Goal::Fixed)
+            .unwrap();
+        belief
+            .interpret(&first, &[Correction::new(4, vec![0.3])], Goal::Fixed)
+            .unwrap();
+        let evidence = belief.log_evidence().to_vec();
+        assert!(evidence[0] != evidence[1], "{evidence:?}");
+        let top = evidence.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let unnormalised: Vec<f64> = evidence
+            .iter()
+            .zip(answers)
+            .map(|(e, a)| (e - top).exp() * a)
+            .collect();
+        let total: f64 = unnormalised.iter().sum();
+        for (p, u) in belief.probabilities().iter().zip(&unnormalised) {
+            assert!((p - u / total).abs() < 1e-12, "{p} vs {}", u / total);
+        }
+    }
+
+    #[test]
+    fn bad_answers_are_refused_and_change_nothing() {
+        let mut belief = Belief::new(vec![Norm::euclidean(), Norm::velocity()]).unwrap();
+        belief.prefer(0, 1, 0.75).unwrap();
+        let before = belief.clone();
+        let message =
+            |b: &mut Belief, c: usize, o: usize, r: f64| b.prefer(c, o, r).unwrap_err().to_string();
+        let err = message(&mut belief, 2, 0, 0.9);
+        assert!(
+            err.contains("chosen (an index into the belief's 2 candidates) is 2"),
+            "{err}"
+        );
+        let err = message(&mut belief, 0, 5, 0.9);
+        assert!(
+            err.contains("over (an index into the belief's 2 candidates) is 5"),
+            "{err}"
+        );
+        let err = message(&mut belief, 1, 1, 0.9);
+        assert!(
+            err.contains("another candidate than the chosen one"),
+            "{err}"
+        );
+        for r in [0.5, 1.0, 0.2, f64::NAN, f64::INFINITY] {
+            let err = message(&mut belief, 0, 1, r);
+            assert!(err.contains("reliability is"), "{err}");
+            assert!(err.contains("(0.5, 1)"), "{err}");
+        }
+        assert_eq!(belief, before);
     }
 
     #[test]

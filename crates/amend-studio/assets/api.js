@@ -28,6 +28,7 @@ export const api = {
   drag: (token, request) => call("POST", session(token, "drag"), request),
   correct: (token, request) => call("POST", session(token, "correct"), request),
   ratings: (token, corrected, planned) => call("POST", session(token, "ratings"), { corrected, planned }),
+  answer: (token, choice) => call("POST", session(token, "answer"), { choice }),
   stop: (token) => call("POST", session(token, "stop")),
   statements: (token, answers) => call("POST", session(token, "statements"), { answers }),
   timing: (token, kind, ms) => call("POST", session(token, "timings"), { kind, ms }),

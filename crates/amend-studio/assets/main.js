@@ -5,7 +5,7 @@
 import { api } from "./api.js";
 import { OrbitCamera, intersectPlane } from "./camera.js";
 import { vec3 } from "./math.js";
-import { button, card, el, likert, startScreen, weightBars } from "./panels.js";
+import { beliefBars, button, card, el, likert, startScreen, weightBars } from "./panels.js";
 import { Renderer } from "./renderer.js";
 
 const COLORS = {
@@ -21,6 +21,7 @@ const COLORS = {
   plan: [0.16, 0.42, 0.86, 1],
   selected: [1.0, 0.78, 0.1, 1],
   corrected: [0.95, 0.5, 0.1, 1],
+  options: [[0.55, 0.27, 0.78, 1], [0.0, 0.6, 0.55, 1]],
   goal: [0.16, 0.62, 0.33, 0.55],
   handle: [1.0, 0.78, 0.1, 0.28],
   cup: [0.97, 0.97, 0.96, 1],
@@ -51,6 +52,8 @@ const amendState = {
   plan: null,
   drawn: null,
   preview: null,
+  belief: null,
+  query: null,
   error: null,
   frames: 0,
   latencies: { drag: [], dragServer: [], commit: [], commitPlan: [] },
@@ -63,6 +66,7 @@ let view = null;
 let selected = null;
 let preview = null;
 let norm = null;
+let ask = false;
 let animation = null;
 let showGoal = false;
 let pointer = null;
@@ -154,8 +158,14 @@ function drawScene(now) {
     r.path(view.plan.tips, 0.008, COLORS.plan, 0.014);
     if (selected !== null && view.phase === "correct") r.sphere(view.plan.tips[selected], 0.022, COLORS.selected);
   }
-  const corrected = preview ? { tips: preview.tips, waypoints: preview.corrected.waypoints } : view.corrected;
+  const asking = view.phase === "ask" && view.query;
+  const corrected = asking ? null : preview ? { tips: preview.tips, waypoints: preview.corrected.waypoints } : view.corrected;
   if (corrected && planShown) r.path(corrected.tips, 0.008, COLORS.corrected, 0.012);
+  if (asking) {
+    // The first wider, beneath: where the two coincide, both stay visible.
+    view.query.options.forEach((option, k) => r.path(option.tips, k === 0 ? 0.012 : 0.006, COLORS.options[k], k === 0 ? 0.016 : 0.01));
+    r.sphere(view.query.options[0].tips[view.query.waypoint], 0.02, COLORS.selected);
+  }
 
   const arm = currentArm(now);
   r.arm(arm, COLORS.arm, COLORS.joint);
@@ -191,6 +201,7 @@ function frame(now) {
     corrected: corrected ? corrected.tips : null,
     correctedWaypoints: corrected ? corrected.waypoints : null,
     preview: preview ? preview.preview : null,
+    options: view.phase === "ask" && view.query ? view.query.options.map((o) => o.tips) : null,
     selected,
     cup: arm.tip,
     cupScreen: screenOf(rect, arm.tip),
@@ -226,6 +237,10 @@ function setView(next, animate) {
   amendState.iteration = view.iteration;
   amendState.block = { position: view.block.position, label: view.block.label, count: view.block.count };
   amendState.plan = view.plan.waypoints;
+  amendState.belief = view.belief ? JSON.parse(JSON.stringify(view.belief)) : null;
+  amendState.query = view.query
+    ? { correction: view.query.correction, waypoint: view.query.waypoint, norms: view.query.norms, options: view.query.options.map((o) => o.waypoints) }
+    : null;
   const n = view.plan.tips.length;
   if (selected === null || selected > n - 2 || blockChanged) selected = Math.floor(n / 2);
   amendState.selected = selected;
@@ -416,7 +431,10 @@ window.addEventListener("resize", schedule);
 async function commit() {
   if (!preview) return;
   const request = { waypoint: preview.waypoint, q: preview.q };
-  if (view.mode === "explore") request.norm = norm;
+  if (view.mode === "explore") {
+    request.norm = norm;
+    if (norm.startsWith("adaptive") && ask) request.ask = true;
+  }
   const startClock = performance.now();
   const next = await run(() => api.correct(view.token, request), "The correction failed");
   if (next) {
@@ -459,7 +477,7 @@ function renderStatus() {
   if (view.mode === "study") {
     parts.push(`Participant ${view.participant}`);
     parts.push(`Method ${view.block.label} (part ${view.block.position + 1} of ${view.block.count})`);
-    if (view.phase === "correct" || view.phase === "rate") {
+    if (view.phase === "correct" || view.phase === "rate" || view.phase === "ask") {
       parts.push(`correction ${Math.min(view.iteration + (view.phase === "correct" ? 1 : 0), view.max_corrections)} of ${view.max_corrections}`);
     }
   } else {
@@ -505,10 +523,32 @@ function normChooser() {
           type: "radio", name: "norm", id: `norm-${name.replace(":", "-")}`, value: name, checked: name === norm,
           onchange: () => {
             norm = name;
+            const box = document.getElementById("ask-row");
+            if (box) box.hidden = !norm.startsWith("adaptive");
             if (preview) sendDrag(dragRequest({ q: preview.q }), performance.now());
           },
         }),
-        el("span", { text: name }))));
+        el("span", { text: name }))),
+    view.norms.some((n) => n.startsWith("adaptive"))
+      ? el("label", { class: "ask", id: "ask-row", hidden: !norm.startsWith("adaptive") },
+        el("input", { type: "checkbox", id: "ask", checked: ask, onchange: (e) => { ask = e.target.checked; } }),
+        el("span", { text: "After Correct, ask me which interpretation I meant" }))
+      : null);
+}
+
+// "Which one did you mean?": the two interpretations, drawn in their colours, as buttons.
+function queryCard() {
+  const q = view.query;
+  const names = ["Purple", "Teal"];
+  const options = q.options.map((_, k) =>
+    button(`answer-${k}`, null, () => act(() => api.answer(view.token, k), "Could not save the answer")));
+  options.forEach((b, k) => {
+    b.append(el("i", { class: `swatch option-${k}` }),
+      el("span", { text: q.norms ? `${names[k]} (${q.norms[k]})` : names[k] }));
+  });
+  return card("Which one did you mean?",
+    el("p", { text: `Two ways to read your correction ${q.correction}: both pass through the point you moved the cup to. Which is the motion you meant?` }),
+    el("div", { class: "options" }, ...options));
 }
 
 function renderPanel() {
@@ -543,6 +583,8 @@ function renderPanel() {
       likert("rating-corrected", first, view.scale, anchors, change("corrected")),
       likert("rating-planned", second, view.scale, anchors, change("planned")),
       el("div", { class: "buttons" }, submit)));
+  } else if (phase === "ask") {
+    parts.push(queryCard());
   } else if (phase === "statements") {
     statements = new Array(view.text.statements.length).fill(0);
     const anchors = [view.text.disagree, view.text.agree];
@@ -555,11 +597,13 @@ function renderPanel() {
     parts.push(card("Thank you", el("p", { text: "The session is complete. Please tell the experimenter." })));
   }
   if (view.weights) parts.push(weightBars(view.weights));
+  if (view.belief) parts.push(beliefBars(view.belief));
   if (view.score) {
     parts.push(card(null, el("p", { class: "note", id: "score", text: `Cost of the plan by the taught weights: ${view.score.normalized_cost.toFixed(3)} (goal 0, straight line 1)` })));
   }
   panel.replaceChildren(...parts);
   legend.hidden = false;
+  document.getElementById("legend-options").hidden = phase !== "ask";
   amendState.phase = view.phase;
 }
 

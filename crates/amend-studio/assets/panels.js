@@ -67,6 +67,24 @@ export function weightBars(weights) {
     sd ? el("p", { class: "note", text: "Bands: one standard deviation of the learner's belief." }) : null);
 }
 
+// The adaptive interpretation's belief: one bar per candidate norm, its probability.
+export function beliefBars(belief) {
+  const rows = belief.candidates.map((name, k) => {
+    const p = belief.probabilities[k];
+    const bar = el("div", { class: "bar positive" });
+    bar.style.left = "0";
+    bar.style.width = `${Math.max(0, Math.min(1, p)) * 100}%`;
+    return el("div", { class: "belief-row" + (name === belief.mode ? " mode" : "") },
+      el("span", { class: "belief-name", text: name }),
+      el("div", { class: "track" }, bar),
+      el("span", { class: "belief-value", text: p.toFixed(3) }));
+  });
+  return el("section", { class: "card", id: "belief" },
+    el("h3", { text: "Which norm your corrections follow" }),
+    ...rows,
+    el("p", { class: "note", text: "The adaptive interpretation's belief: the probability of each norm given your corrections and answers. Its preview is their mixture." }));
+}
+
 export function card(title, ...children) {
   return el("section", { class: "card" }, title ? el("h2", { text: title }) : null, ...children);
 }

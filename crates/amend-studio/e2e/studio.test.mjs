@@ -2,9 +2,10 @@
 //
 // Starts `amend studio` on a free port with a fresh database, then as a person would: explores
 // (picks a waypoint by clicking its dot, drags the cup with the mouse, switches the norm,
-// commits a correction), runs a study session (goal, a correction, the two ratings), kills the
-// server with SIGKILL, starts it again on the same database and checks that the page resumes
-// the session where it was. It writes what the page drew and measured to the JSON file
+// commits corrections; then under the adaptive interpretation, a correction followed by its
+// query "which one did you mean?", answered), runs a study session (goal, a correction, the
+// two ratings), kills the server with SIGKILL, starts it again on the same database and checks
+// that the page resumes the session where it was. It writes what the page drew and measured to the JSON file
 // AMEND_E2E_OUT; the Rust test that runs this script (crates/amend/tests/studio_browser.rs)
 // checks that against the database and `amend extrapolate`.
 //
@@ -222,17 +223,53 @@ async function main() {
       await idle(page, "correct");
     }
     const explored = await state(page);
-    result.explore = {
-      token: explored.token,
-      previews: [first, second],
-      iterations: explored.iteration,
-      weights: afterWeights,
-    };
     result.latency = {
       drag_ms: drag.page,
       drag_server_ms: drag.server,
       commit_ms: explored.latencies.commit,
       commit_plan_ms: explored.latencies.commitPlan,
+    };
+
+    // ---- explore: the adaptive interpretation, and "which one did you mean?" ---------------
+    check(norms.includes("adaptive"), `the norm chooser offers adaptive: ${norms}`);
+    check(await page.$eval("#ask-row", (x) => x.hidden), "the query option is hidden under a fixed norm");
+    check(!explored.belief, "no belief before an adaptive correction");
+    await page.check('input[name="norm"][value="adaptive"]');
+    check(!(await page.$eval("#ask-row", (x) => x.hidden)), "the query option shows under adaptive");
+    await page.check("#ask");
+    await pickWaypoint(page, 3);
+    await dragCup(page, 6, [0, -4]);
+    const adaptivePreview = { ...(await drawnPreview(page)), norm: "adaptive" };
+    await page.click("#correct");
+    await idle(page, "ask");
+    const asked = await state(page);
+    check(asked.query && asked.query.norms && asked.query.norms.length === 2, "a query of two interpretations");
+    check(asked.drawn.options && asked.drawn.options.length === 2, "both interpretations are drawn");
+    check(asked.drawn.corrected === null, "the mixture gives way to the two interpretations");
+    check(asked.belief && asked.belief.candidates.length >= 2, "the belief is shown");
+    const beliefRows = await page.$$eval("#belief .belief-row", (xs) => xs.length);
+    check(beliefRows === asked.belief.candidates.length, `one bar per candidate: ${beliefRows}`);
+    await shot(page, "studio-explore-ask.png");
+    const velocity = asked.query.norms.indexOf("velocity");
+    const pick = velocity >= 0 ? velocity : 0;
+    await page.click(`#answer-${pick}`);
+    await idle(page, "correct");
+    const answered = await state(page);
+    check(JSON.stringify(answered.belief.probabilities) !== JSON.stringify(asked.belief.probabilities), "the answer moved the belief");
+    const chosen = answered.belief.candidates.indexOf(asked.query.norms[pick]);
+    check(answered.belief.probabilities[chosen] > asked.belief.probabilities[chosen], "the chosen interpretation gained");
+    result.adaptive = {
+      preview: adaptivePreview,
+      norms: asked.query.norms,
+      asked: asked.belief,
+      choice: pick,
+      answered: answered.belief,
+    };
+    result.explore = {
+      token: explored.token,
+      previews: [first, second],
+      iterations: answered.iteration,
+      weights: afterWeights,
     };
 
     // ---- study ------------------------------------------------------------------------

@@ -6,6 +6,11 @@
 //! norm (anofox-statistics' `repeated_measures_anova`): with two norms its F(1, n - 1) is the
 //! square of the paired t. The paper's full mixed design (scene and instruction between
 //! subjects, iteration within) is in docs/STUDIO.md, run on the exported CSV.
+//!
+//! The answers to "which one did you mean?" (adaptive parts with `ask = true`) measure the
+//! paper's H2 per person: for every candidate norm, each participant's share of the queries
+//! showing it in which they chose it, summarised per (scene, instruction), and a two-sided
+//! exact sign test over participants of whether that share is above or below one half.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
@@ -148,6 +153,112 @@ pub struct MeasureResult {
     pub anova: std::result::Result<(usize, RmAnova), String>,
 }
 
+/// The answers to the queries, per candidate norm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QueryAnalysis {
+    /// Answered queries, over all participants.
+    pub answers: usize,
+    /// The candidate norms shown in any query, sorted.
+    pub norms: Vec<String>,
+    /// Per (scene, instruction) and norm: each participant's share of the queries showing the
+    /// norm in which they chose it, summarised.
+    pub shares: BTreeMap<(String, String), BTreeMap<String, Summary>>,
+    /// Per norm: the sign test over all participants.
+    pub tests: BTreeMap<String, SignTest>,
+}
+
+/// A two-sided exact sign test of participants' shares against one half.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SignTest {
+    /// Participants who chose the norm in more than half of the queries showing it.
+    pub more: usize,
+    /// Those who chose it in fewer than half.
+    pub fewer: usize,
+    /// Those at exactly half (left out of the test).
+    pub ties: usize,
+    /// P(a split at least as uneven | each participant above or below with probability 1/2).
+    pub p: f64,
+}
+
+/// The two-sided exact sign test of `more` against `fewer`: twice the binomial(n, 1/2) tail
+/// at the smaller count, at most 1 (1 when n = 0).
+pub fn sign_test(more: usize, fewer: usize) -> f64 {
+    let n = more + fewer;
+    let k = more.min(fewer);
+    // sum_{i <= k} C(n, i) / 2^n, each term from the last: C(n, i + 1) = C(n, i) (n - i) / (i + 1).
+    let mut term = 0.5f64.powi(n as i32);
+    let mut tail = 0.0;
+    for i in 0..=k {
+        tail += term;
+        term *= (n - i) as f64 / (i + 1) as f64;
+    }
+    (2.0 * tail).min(1.0)
+}
+
+/// The query analysis of the participants' finished parts, None if no query was answered.
+pub fn analyze_queries(participants: &[ParticipantData]) -> Option<QueryAnalysis> {
+    let mut answers = 0;
+    let mut shares: BTreeMap<(String, String), BTreeMap<String, Vec<f64>>> = BTreeMap::new();
+    let mut all: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for p in participants {
+        // norm -> (times chosen, times shown)
+        let mut counts: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
+        for b in p.blocks.iter().filter(|b| b.finished) {
+            for a in &b.answers {
+                answers += 1;
+                for (option, norm) in a.shown.iter().enumerate() {
+                    let c = counts.entry(norm.as_str()).or_default();
+                    c.1 += 1;
+                    if usize::from(a.choice) == option {
+                        c.0 += 1;
+                    }
+                }
+            }
+        }
+        for (norm, (chosen, shown)) in counts {
+            let share = chosen as f64 / shown as f64;
+            shares
+                .entry((p.scene.clone(), p.instruction.clone()))
+                .or_default()
+                .entry(norm.to_string())
+                .or_default()
+                .push(share);
+            all.entry(norm.to_string()).or_default().push(share);
+        }
+    }
+    if answers == 0 {
+        return None;
+    }
+    let tests = all
+        .iter()
+        .map(|(norm, values)| {
+            let more = values.iter().filter(|&&v| v > 0.5).count();
+            let fewer = values.iter().filter(|&&v| v < 0.5).count();
+            let test = SignTest {
+                more,
+                fewer,
+                ties: values.len() - more - fewer,
+                p: sign_test(more, fewer),
+            };
+            (norm.clone(), test)
+        })
+        .collect();
+    Some(QueryAnalysis {
+        answers,
+        norms: all.keys().cloned().collect(),
+        shares: shares
+            .into_iter()
+            .map(|(k, by_norm)| {
+                (
+                    k,
+                    by_norm.into_iter().map(|(n, v)| (n, summary(&v))).collect(),
+                )
+            })
+            .collect(),
+        tests,
+    })
+}
+
 /// Everything `amend study analyze` prints.
 #[derive(Debug, Clone)]
 pub struct Analysis {
@@ -159,6 +270,8 @@ pub struct Analysis {
     pub norms: Vec<String>,
     /// One per measure with data.
     pub results: Vec<MeasureResult>,
+    /// The answers to the queries, if any were answered.
+    pub queries: Option<QueryAnalysis>,
 }
 
 /// Analyses the participants' results.
@@ -229,6 +342,7 @@ pub fn analyze(participants: &[ParticipantData]) -> Analysis {
         finished: participants.iter().filter(|p| p.finished()).count(),
         norms,
         results,
+        queries: analyze_queries(participants),
     }
 }
 
@@ -284,6 +398,42 @@ impl fmt::Display for Analysis {
                     p_text(a.p)
                 )?,
                 Err(why) => writeln!(f, "  no ANOVA: {why}")?,
+            }
+        }
+        if let Some(q) = &self.queries {
+            writeln!(
+                f,
+                "\nqueries: which interpretation participants meant, {} answers from finished parts; cells: each participant's share of the queries showing the norm in which they chose it, mean (sd, n)",
+                q.answers
+            )?;
+            write!(f, "  {:<16} {:<11}", "scene", "instruction")?;
+            for n in &q.norms {
+                write!(f, " {n:>22}")?;
+            }
+            writeln!(f)?;
+            for ((scene, instruction), by_norm) in &q.shares {
+                write!(f, "  {scene:<16} {instruction:<11}")?;
+                for n in &q.norms {
+                    match by_norm.get(n) {
+                        Some(s) => write!(
+                            f,
+                            " {:>22}",
+                            format!("{:.3} ({:.3}, {})", s.mean, s.sd, s.n)
+                        )?,
+                        None => write!(f, " {:>22}", "-")?,
+                    }
+                }
+                writeln!(f)?;
+            }
+            for (norm, t) in &q.tests {
+                writeln!(
+                    f,
+                    "  sign test, {norm} chosen in more than half / fewer than half of its queries: {} / {} participants ({} at half), {}",
+                    t.more,
+                    t.fewer,
+                    t.ties,
+                    p_text(t.p)
+                )?;
             }
         }
         Ok(())
@@ -358,7 +508,91 @@ mod tests {
             statements: vec![4; 6],
             stopped_early: costs.len() < 6,
             finished,
+            beliefs: Vec::new(),
+            answers: Vec::new(),
         }
+    }
+
+    #[test]
+    fn the_sign_test_by_hand() {
+        // 9 of 10 one way: 2 (C(10, 0) + C(10, 1)) / 2^10 = 22 / 1024.
+        assert!((sign_test(9, 1) - 22.0 / 1024.0).abs() < 1e-15);
+        assert!((sign_test(1, 9) - 22.0 / 1024.0).abs() < 1e-15);
+        // 3 to 2: 2 (1 + 5 + 10) / 32 = 1.
+        assert_eq!(sign_test(3, 2), 1.0);
+        // 5 to 0: 2 / 32.
+        assert!((sign_test(5, 0) - 1.0 / 16.0).abs() < 1e-15);
+        assert_eq!(sign_test(0, 0), 1.0);
+    }
+
+    #[test]
+    fn query_shares_per_participant() {
+        use crate::study_data::Answer;
+        let answer = |correction: usize, shown: [&str; 2], choice: u8| Answer {
+            correction,
+            shown: shown.map(String::from),
+            choice,
+        };
+        let person = |name: &str, answers: Vec<Answer>, finished: bool| {
+            let mut b = block("adaptive", &[1.0, 0.5], &[(4, 4)], finished);
+            b.answers = answers;
+            ParticipantData {
+                participant: name.into(),
+                session: name.into(),
+                protocol: "paper".into(),
+                scene: "wide".into(),
+                instruction: "largest".into(),
+                cell: Some(0),
+                max_corrections: 3,
+                scale: 7,
+                blocks: vec![b],
+            }
+        };
+        let (e, v, r) = ("euclidean", "velocity", "rbf:3");
+        let people = vec![
+            // Velocity twice of two, rbf:3 never (of one), Euclidean once of three.
+            person(
+                "P1",
+                vec![
+                    answer(1, [e, v], 1),
+                    answer(2, [v, e], 0),
+                    answer(3, [r, e], 1),
+                ],
+                true,
+            ),
+            // Euclidean both times.
+            person("P2", vec![answer(1, [v, e], 1), answer(2, [e, v], 0)], true),
+            // Not finished: left out.
+            person("P3", vec![answer(1, [v, e], 0)], false),
+        ];
+        let q = analyze_queries(&people).unwrap();
+        assert_eq!(q.answers, 5);
+        assert_eq!(q.norms, ["euclidean", "rbf:3", "velocity"]);
+        let cell = &q.shares[&("wide".to_string(), "largest".to_string())];
+        // Euclidean: P1 1/3, P2 1; velocity: P1 1, P2 0; rbf:3: P1 0.
+        assert!((cell["euclidean"].mean - (1.0 / 3.0 + 1.0) / 2.0).abs() < 1e-15);
+        assert_eq!(cell["velocity"].mean, 0.5);
+        assert_eq!((cell["rbf:3"].mean, cell["rbf:3"].n), (0.0, 1));
+        assert_eq!(
+            q.tests["euclidean"],
+            SignTest {
+                more: 1,
+                fewer: 1,
+                ties: 0,
+                p: 1.0
+            }
+        );
+        assert_eq!(q.tests["rbf:3"].fewer, 1);
+        let text = analyze(&people).to_string();
+        assert!(
+            text.contains("queries: which interpretation participants meant, 5 answers"),
+            "{text}"
+        );
+        assert!(text.contains("sign test, velocity chosen"), "{text}");
+        assert!(
+            analyze_queries(&people[2..]).is_none(),
+            "no finished answers"
+        );
     }
 
     #[test]

@@ -14,6 +14,8 @@
 //! | `corrected_waypoint` | 1..k | the waypoint corrected |
 //! | `rating_corrected` | 1..k | "The corrected trajectory matches ..." (1..scale) |
 //! | `rating_planned` | 1..k | "The planned trajectory matches ..." (1..scale) |
+//! | `belief:NORM` | 1..k | under an adaptive norm: P(NORM) after correction k (and its query's answer) |
+//! | `chose:NORM` | 1..k | after a query about correction k that showed NORM: 1 if the person chose it, else 0 |
 //! | `statement_1` .. `statement_6` | empty | the statements after the norm (1..scale) |
 //! | `corrections` | empty | corrections given under the norm |
 //! | `stopped_early` | empty | 1 if "It's right now" ended them, else 0 |
@@ -86,6 +88,22 @@ pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<us
             for (k, (corrected, planned)) in b.ratings.iter().enumerate() {
                 emit(Some(k + 1), "rating_corrected", corrected.to_string()).map_err(fail)?;
                 emit(Some(k + 1), "rating_planned", planned.to_string()).map_err(fail)?;
+            }
+            for (k, belief) in b.beliefs.iter().enumerate() {
+                for (norm, p) in belief {
+                    emit(Some(k + 1), &format!("belief:{norm}"), p.to_string()).map_err(fail)?;
+                }
+            }
+            for answer in &b.answers {
+                for (option, norm) in answer.shown.iter().enumerate() {
+                    let chosen = u8::from(usize::from(answer.choice) == option);
+                    emit(
+                        Some(answer.correction),
+                        &format!("chose:{norm}"),
+                        chosen.to_string(),
+                    )
+                    .map_err(fail)?;
+                }
             }
             for (k, rating) in b.statements.iter().enumerate() {
                 emit(None, &format!("statement_{}", k + 1), rating.to_string()).map_err(fail)?;

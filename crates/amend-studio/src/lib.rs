@@ -6,6 +6,12 @@
 //! would infer under the norm, xibar = extrapolate(xi, correction). "Correct" applies the
 //! paper's update w <- w - beta (phi(xibar) - phi(xi)), replans, and animates the new plan.
 //!
+//! Wherever a norm is taken, `adaptive` may be too: a belief over candidate norms learned from
+//! the person's corrections (`amend_core::Belief`), kept beside the session's learner, stored
+//! after every correction and replayed on resume; optionally, after a correction, the person
+//! is asked which of the belief's two most probable interpretations they meant, and the answer
+//! moves the belief (`amend_core::Belief::prefer`).
+//!
 //! In study mode a protocol ([`Protocol`], TOML) sets the paper's design: norms within subjects
 //! in counterbalanced order, location instruction and scene between subjects by balanced
 //! assignment ([`assignment`]), the optimal trajectory first, at most five corrections per norm,

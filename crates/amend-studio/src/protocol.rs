@@ -9,7 +9,7 @@ use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
-use amend_core::{LearnerSpec, Norm};
+use amend_core::{Interpretation, Interpreter, LearnerSpec, Norm, default_candidates};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, StudioError};
@@ -114,7 +114,7 @@ pub struct Explore {
 impl Default for Explore {
     fn default() -> Self {
         Explore {
-            norms: ["euclidean", "velocity", "acceleration", "rbf:3"]
+            norms: ["euclidean", "velocity", "acceleration", "rbf:3", "adaptive"]
                 .map(String::from)
                 .to_vec(),
         }
@@ -133,6 +133,8 @@ struct ProtocolFile {
     instructions: Vec<String>,
     scenes: Vec<String>,
     show_weights: bool,
+    ask: bool,
+    ask_reliability: f64,
     learner: LearnerSpec,
     beta: BTreeMap<String, f64>,
     explore: Explore,
@@ -150,6 +152,8 @@ impl Default for ProtocolFile {
             instructions: vec!["anywhere".into(), "largest".into()],
             scenes: vec!["study-wide".into(), "study-conflict".into()],
             show_weights: false,
+            ask: false,
+            ask_reliability: DEFAULT_RELIABILITY,
             learner: LearnerSpec::Gradient,
             beta: DEFAULT_BETA
                 .iter()
@@ -162,23 +166,74 @@ impl Default for ProtocolFile {
 }
 
 /// The default learning rates, per norm: measured with simulated participants on the study
-/// scenes (`crates/amend-sim/examples/study_beta.rs`; the figures are in docs/STUDIO.md).
-const DEFAULT_BETA: [(&str, f64); 4] = [
+/// scenes (`crates/amend-sim/examples/study_beta.rs`; the figures are in docs/STUDIO.md). A
+/// protocol's `[beta]` entries replace these for the norms they name; the others keep theirs.
+const DEFAULT_BETA: [(&str, f64); 5] = [
     ("euclidean", 1000.0),
     ("velocity", 100.0),
     ("acceleration", 100.0),
     ("rbf:3", 200.0),
+    ("adaptive", 200.0),
 ];
 
-/// A norm with the name it was given by.
+/// How often a person asked "which one did you mean?" picks the interpretation they meant,
+/// when it is one of the two shown (`ask_reliability`; docs/STUDIO.md, "In the studio").
+pub const DEFAULT_RELIABILITY: f64 = 0.9;
+
+/// A norm (or the adaptive interpretation) with the name it was given by.
 #[derive(Debug, Clone)]
 pub struct NamedNorm {
     /// As written in the protocol (and stored in the database).
     pub name: String,
-    /// The norm.
-    pub norm: Norm,
+    /// The norm, or the adaptive interpretation with its candidates resolved (a bare
+    /// `adaptive` weighs the fixed norms of its list, else [`default_candidates`]).
+    pub interpretation: Interpretation,
     /// Its learning rate.
     pub beta: f64,
+}
+
+impl NamedNorm {
+    /// The fixed norm, if this is one.
+    pub fn fixed(&self) -> Option<&Norm> {
+        self.interpretation.fixed()
+    }
+
+    /// Whether this is the adaptive interpretation.
+    pub fn is_adaptive(&self) -> bool {
+        self.interpretation.is_adaptive()
+    }
+
+    /// A fresh interpreter: the fixed norm, or a uniform belief over the candidates.
+    pub fn start(&self) -> Result<Interpreter> {
+        // The candidates were resolved and checked when the protocol was read.
+        self.interpretation
+            .start(&[])
+            .map_err(|e| amend_learn::LearnError::from(e).into())
+    }
+}
+
+/// `name` read as an interpretation; a bare `adaptive` gets `fixed` (the fixed norms of its
+/// list) as candidates, or [`default_candidates`] when the list has none.
+fn interpretation(name: &str, fixed: &[Norm]) -> std::result::Result<Interpretation, String> {
+    let parsed: Interpretation = name.parse().map_err(|e| format!("{e}"))?;
+    Ok(match parsed {
+        Interpretation::Adaptive { candidates: None } => Interpretation::Adaptive {
+            candidates: Some(if fixed.is_empty() {
+                default_candidates()
+            } else {
+                fixed.to_vec()
+            }),
+        },
+        other => other,
+    })
+}
+
+/// The fixed norms of a list of names (those that parse as norms).
+fn fixed_norms(names: &[String]) -> Vec<Norm> {
+    names
+        .iter()
+        .filter_map(|n| n.parse::<Norm>().ok())
+        .collect()
 }
 
 /// A checked protocol.
@@ -200,6 +255,11 @@ pub struct Protocol {
     pub scenes: Vec<String>,
     /// Whether participants see the learned weights as bars.
     pub show_weights: bool,
+    /// Whether study participants are asked, after each correction under an adaptive norm,
+    /// which of the belief's two most probable interpretations they meant.
+    pub ask: bool,
+    /// How often an answer is taken to name the interpretation the person meant, in (0.5, 1).
+    pub ask_reliability: f64,
     /// How corrections become weights (its rate is each norm's beta).
     pub learner: LearnerSpec,
     /// The norms of the exploration page, each with its beta.
@@ -266,26 +326,33 @@ impl Protocol {
                 )));
             }
         }
+        let mut betas: BTreeMap<String, f64> = DEFAULT_BETA
+            .iter()
+            .map(|(n, b)| (n.to_string(), *b))
+            .collect();
+        betas.extend(raw.beta.iter().map(|(n, b)| (n.clone(), *b)));
         let named = |field: &str, names: &[String]| -> Result<Vec<NamedNorm>> {
             if names.is_empty() {
                 return Err(fail(format!(
                     "{field} is empty, expected at least one norm"
                 )));
             }
+            let fixed = fixed_norms(names);
             let mut out: Vec<NamedNorm> = Vec::new();
             for name in names {
-                let norm: Norm = name.parse().map_err(|e| fail(format!("{field}: {e}")))?;
+                let interpretation =
+                    interpretation(name, &fixed).map_err(|e| fail(format!("{field}: {e}")))?;
                 if out.iter().any(|n| n.name == *name) {
                     return Err(fail(format!("{field} names '{name}' twice")));
                 }
-                let beta = *raw.beta.get(name).ok_or_else(|| {
+                let beta = *betas.get(name).ok_or_else(|| {
                     fail(format!(
                         "{field} names '{name}' but beta has no \"{name}\" entry (the learning rate of that norm)"
                     ))
                 })?;
                 out.push(NamedNorm {
                     name: name.clone(),
-                    norm,
+                    interpretation,
                     beta,
                 });
             }
@@ -293,6 +360,18 @@ impl Protocol {
         };
         let norms = named("norms", &raw.norms)?;
         let explore_norms = named("explore.norms", &raw.explore.norms)?;
+        if !(raw.ask_reliability > 0.5 && raw.ask_reliability < 1.0) {
+            return Err(fail(format!(
+                "ask_reliability is {}, expected a probability in (0.5, 1): how often an answer names the interpretation the person meant",
+                raw.ask_reliability
+            )));
+        }
+        if raw.ask && !norms.iter().any(NamedNorm::is_adaptive) {
+            return Err(fail(format!(
+                "ask is true but norms ({}) has no adaptive norm: only an adaptive part has interpretations to ask about",
+                raw.norms.join(", ")
+            )));
+        }
         if raw.instructions.is_empty() {
             return Err(fail(
                 "instructions is empty, expected \"anywhere\", \"largest\" or both".into(),
@@ -346,6 +425,8 @@ impl Protocol {
             instructions,
             scenes: raw.scenes,
             show_weights: raw.show_weights,
+            ask: raw.ask,
+            ask_reliability: raw.ask_reliability,
             learner: raw.learner,
             explore_norms,
             text: raw.text,
@@ -359,6 +440,28 @@ impl Protocol {
             Instruction::Anywhere => &self.text.anywhere,
             Instruction::Largest => &self.text.largest,
         }
+    }
+
+    /// The norm named `name` as a session stored it, with the rate `beta` stored beside it:
+    /// a bare `adaptive` weighs the fixed norms of the list it came from (the exploration
+    /// norms when `explore`, else the study's).
+    pub fn stored_norm(
+        &self,
+        name: &str,
+        beta: f64,
+        explore: bool,
+    ) -> std::result::Result<NamedNorm, String> {
+        let list = if explore {
+            &self.explore_norms
+        } else {
+            &self.norms
+        };
+        let fixed: Vec<Norm> = list.iter().filter_map(|n| n.fixed().cloned()).collect();
+        Ok(NamedNorm {
+            name: name.to_string(),
+            interpretation: interpretation(name, &fixed)?,
+            beta,
+        })
     }
 
     /// The exploration norm named `name`.
@@ -435,5 +538,70 @@ mod tests {
         refused("[text]\ntask = \"\"", "text.task is empty");
         refused("name = \"\"", "name is empty");
         refused("learner = \"bayes\"", "unknown learner 'bayes'");
+        refused(
+            "norms = [\"adaptive:velocity,velocity\"]",
+            "'velocity' is a candidate twice",
+        );
+        refused(
+            "norms = [\"adaptive:velocity,manhattan\"]",
+            "unknown norm 'manhattan'",
+        );
+        refused(
+            "ask = true",
+            "ask is true but norms (euclidean, velocity) has no adaptive norm",
+        );
+        refused(
+            "norms = [\"adaptive\"]\nask_reliability = 0.5",
+            "ask_reliability is 0.5, expected a probability in (0.5, 1)",
+        );
+        refused("ask_reliability = 1.0", "ask_reliability is 1");
+    }
+
+    fn candidates(norm: &NamedNorm) -> Vec<String> {
+        match &norm.interpretation {
+            Interpretation::Adaptive {
+                candidates: Some(c),
+            } => c.iter().map(Norm::to_string).collect(),
+            other => panic!("{other:?} is not resolved adaptive"),
+        }
+    }
+
+    #[test]
+    fn a_bare_adaptive_weighs_the_fixed_norms_of_its_list() {
+        let text = "norms = [\"euclidean\", \"adaptive\", \"velocity\"]\nask = true\n";
+        let p = Protocol::from_toml_str(text, "t").unwrap();
+        assert!(p.ask && !p.norms[0].is_adaptive() && p.norms[1].is_adaptive());
+        assert_eq!(candidates(&p.norms[1]), ["euclidean", "velocity"]);
+        assert_eq!(p.norms[1].beta, 200.0, "the default beta of adaptive");
+        assert_eq!(p.ask_reliability, DEFAULT_RELIABILITY);
+        // The exploration page's adaptive weighs the page's fixed norms.
+        let explore = p.explore_norm("adaptive").unwrap();
+        assert_eq!(
+            candidates(explore),
+            ["euclidean", "velocity", "acceleration", "rbf:3"]
+        );
+        // Alone, it weighs the default candidates; named ones are kept.
+        let alone = Protocol::from_toml_str("norms = [\"adaptive\"]", "t").unwrap();
+        let defaults: Vec<String> = default_candidates().iter().map(Norm::to_string).collect();
+        assert_eq!(candidates(&alone.norms[0]), defaults);
+        let named = "norms = [\"adaptive:rbf:1,jerk\"]\n[beta]\n\"adaptive:rbf:1,jerk\" = 5.0\n";
+        let named = Protocol::from_toml_str(named, "t").unwrap();
+        assert_eq!(candidates(&named.norms[0]), ["rbf:1", "jerk"]);
+        assert_eq!(named.norms[0].beta, 5.0);
+        // A stored session's norm resolves as it did when the session started.
+        let stored = p.stored_norm("adaptive", 7.0, false).unwrap();
+        assert_eq!(candidates(&stored), ["euclidean", "velocity"]);
+        assert_eq!(stored.beta, 7.0);
+        let stored = p.stored_norm("adaptive", 7.0, true).unwrap();
+        assert_eq!(candidates(&stored).len(), 4);
+    }
+
+    #[test]
+    fn beta_entries_replace_only_the_defaults_they_name() {
+        let p = Protocol::from_toml_str("[beta]\nvelocity = 50.0\n", "t").unwrap();
+        let beta = |name: &str| p.explore_norm(name).unwrap().beta;
+        assert_eq!(beta("velocity"), 50.0);
+        assert_eq!(beta("euclidean"), 1000.0);
+        assert_eq!(beta("adaptive"), 200.0);
     }
 }

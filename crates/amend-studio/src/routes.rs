@@ -20,8 +20,8 @@ use crate::assets;
 use crate::error::{Result, StudioError};
 use crate::extract::{BODY_LIMIT, JsonBody, Token};
 use crate::session::{
-    CorrectRequest, CreateRequest, DragAnswer, DragRequest, RatingsRequest, Session, SessionView,
-    StatementsRequest, TimingRequest,
+    AnswerRequest, CorrectRequest, CreateRequest, DragAnswer, DragRequest, RatingsRequest, Session,
+    SessionView, StatementsRequest, TimingRequest,
 };
 use crate::store::{SessionSummary, Store};
 
@@ -59,6 +59,7 @@ pub fn router(app: Arc<App>, hosts: HostCheck) -> Router {
         .route("/api/sessions/{token}/drag", post(drag))
         .route("/api/sessions/{token}/correct", post(correct))
         .route("/api/sessions/{token}/ratings", post(ratings))
+        .route("/api/sessions/{token}/answer", post(answer))
         .route("/api/sessions/{token}/stop", post(stop))
         .route("/api/sessions/{token}/statements", post(statements))
         .route("/api/sessions/{token}/timings", post(timings))
@@ -226,6 +227,17 @@ async fn ratings(
 ) -> Result<Json<SessionView>> {
     act(&app, &token, move |s, store| {
         s.rate(&request, store).map(|_| None)
+    })
+    .await
+}
+
+async fn answer(
+    State(app): State<Arc<App>>,
+    Token(token): Token,
+    JsonBody(request): JsonBody<AnswerRequest>,
+) -> Result<Json<SessionView>> {
+    act(&app, &token, move |s, store| {
+        s.answer(&request, store).map(|_| None)
     })
     .await
 }

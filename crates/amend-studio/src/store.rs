@@ -4,7 +4,9 @@
 //! when its commit returns, so a killed server loses nothing it committed (an operating-system
 //! crash or power loss may lose the last few). Each user action is one transaction (a
 //! correction and the plan it led to commit together), so a session always resumes from a
-//! consistent state. The schema is in [`SCHEMA`] and documented in docs/STUDIO.md.
+//! consistent state. The schema is [`SCHEMA`] (version 1) followed by [`MIGRATIONS`], and is
+//! documented in docs/STUDIO.md: a new database runs them all, an older one the migrations it
+//! lacks, in one transaction, when the studio opens it.
 
 use std::path::Path;
 
@@ -17,9 +19,44 @@ use crate::error::{Result, StudioError};
 use crate::world::PlanScore;
 
 /// The schema version this build writes (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = 1;
+pub const SCHEMA_VERSION: i64 = 2;
 
-/// Every table. Times are UTC, ISO 8601 with milliseconds. JSON columns hold arrays of numbers
+/// The migrations from version 1: `(version, SQL)`, each taking the schema from the version
+/// before to this one.
+///
+/// Version 2, the adaptive interpretation: the belief after each correction (`corrections`
+/// `candidates` and `probabilities`, NULL under a fixed norm) and the active queries
+/// ("which one did you mean?") with their answers (`queries`).
+pub const MIGRATIONS: [(i64, &str); 1] = [(
+    2,
+    r#"
+ALTER TABLE corrections ADD COLUMN candidates TEXT;
+ALTER TABLE corrections ADD COLUMN probabilities TEXT;
+
+CREATE TABLE queries (
+    session_id          INTEGER NOT NULL REFERENCES sessions (id),
+    block               INTEGER NOT NULL,
+    iteration           INTEGER NOT NULL,
+    waypoint            INTEGER NOT NULL,
+    candidate_0         INTEGER NOT NULL,
+    candidate_1         INTEGER NOT NULL,
+    norm_0              TEXT NOT NULL,
+    norm_1              TEXT NOT NULL,
+    corrected_0         TEXT NOT NULL,
+    corrected_1         TEXT NOT NULL,
+    probabilities       TEXT NOT NULL,
+    reliability         REAL NOT NULL,
+    choice              INTEGER CHECK (choice IN (0, 1)),
+    chosen              TEXT,
+    probabilities_after TEXT,
+    created_at          TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+    answered_at         TEXT,
+    PRIMARY KEY (session_id, block, iteration)
+);
+"#,
+)];
+
+/// The tables of version 1 (see [`MIGRATIONS`] for what later versions add). Times are UTC, ISO 8601 with milliseconds. JSON columns hold arrays of numbers
 /// or trajectories `{"waypoints": [[...], ...]}`; weights and features are in the order of the
 /// session's `features`.
 pub const SCHEMA: &str = r#"
@@ -229,6 +266,50 @@ pub struct CorrectionRow<'a> {
     pub phi: (&'a [f64], &'a [f64]),
     /// The weights before and after the update.
     pub weights: (&'a [f64], &'a [f64]),
+    /// Under an adaptive norm, the belief after the correction: the candidates' labels and
+    /// their probabilities.
+    pub belief: Option<(&'a [String], &'a [f64])>,
+}
+
+/// A query put to the person after a correction: which of two candidates' extrapolations of
+/// it they meant. Its block and iteration are the correction's.
+#[derive(Debug, Clone)]
+pub struct QueryRow<'a> {
+    /// The corrected waypoint.
+    pub waypoint: usize,
+    /// The candidates shown as option 0 and option 1, as indices into the belief's.
+    pub candidates: [usize; 2],
+    /// Their labels.
+    pub norms: [&'a str; 2],
+    /// Their extrapolations of the correction, as shown.
+    pub corrected: [&'a Trajectory; 2],
+    /// The belief when asked (after the correction).
+    pub probabilities: &'a [f64],
+    /// How often an answer is taken to name the interpretation meant.
+    pub reliability: f64,
+}
+
+/// A query as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredQuery {
+    /// The iteration of the correction it asks about.
+    pub iteration: usize,
+    /// The corrected waypoint.
+    pub waypoint: usize,
+    /// The candidates shown as option 0 and option 1 (indices into the belief's).
+    pub candidates: [usize; 2],
+    /// Their labels.
+    pub norms: [String; 2],
+    /// Their extrapolations, as shown.
+    pub corrected: [Trajectory; 2],
+    /// The belief when asked.
+    pub probabilities: Vec<f64>,
+    /// The reliability its answer is taken with.
+    pub reliability: f64,
+    /// The option chosen (0 or 1), once answered.
+    pub choice: Option<u8>,
+    /// The belief after the answer, once answered.
+    pub probabilities_after: Option<Vec<f64>>,
 }
 
 /// A session as stored.
@@ -303,6 +384,10 @@ pub struct StoredObservation {
     pub correction: amend_core::Correction,
     /// The extrapolated trajectory.
     pub corrected: Trajectory,
+    /// Under an adaptive norm, the belief's candidates and probabilities after it.
+    pub belief: Option<(Vec<String>, Vec<f64>)>,
+    /// The query asked after it, if one was.
+    pub query: Option<StoredQuery>,
 }
 
 /// One line of the session list.
@@ -372,12 +457,15 @@ pub fn open_connection(path: &Path) -> Result<Connection> {
                     context()
                 )));
             }
-            conn.execute_batch(&format!(
-                "BEGIN; {SCHEMA} PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;"
-            ))
-            .map_err(StudioError::db("create the schema"))?;
+            migrate(&conn, SCHEMA, 1).map_err(StudioError::db("create the schema"))?;
         }
         SCHEMA_VERSION => {}
+        older @ 1..SCHEMA_VERSION => {
+            migrate(&conn, "", older).map_err(StudioError::db(format!(
+                "migrate {} from schema version {older} to {SCHEMA_VERSION}",
+                context()
+            )))?;
+        }
         other => {
             return Err(StudioError::Corrupt(format!(
                 "{} has schema version {other}, this studio reads version {SCHEMA_VERSION}",
@@ -386,6 +474,23 @@ pub fn open_connection(path: &Path) -> Result<Connection> {
         }
     }
     Ok(conn)
+}
+
+/// Runs `first` (the version-1 schema for a new database, else nothing) and every migration
+/// past `from`, then sets the version, in one transaction: a failure leaves the file as it was.
+fn migrate(conn: &Connection, first: &str, from: i64) -> rusqlite::Result<()> {
+    let mut script = format!("BEGIN; {first}");
+    for (version, sql) in MIGRATIONS {
+        if version > from {
+            script.push_str(sql);
+        }
+    }
+    script.push_str(&format!("PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;"));
+    let result = conn.execute_batch(&script);
+    if result.is_err() && !conn.is_autocommit() {
+        let _ = conn.execute_batch("ROLLBACK;");
+    }
+    result
 }
 
 fn insert_plan(tx: &Transaction<'_>, session: i64, plan: &PlanRow<'_>) -> Result<()> {
@@ -545,18 +650,20 @@ impl Store {
         Ok(self.conn.last_insert_rowid())
     }
 
-    /// Records a correction and the plan it led to, together.
+    /// Records a correction, the plan it led to and the query it raises (if any), together.
     pub fn commit_correction(
         &mut self,
         session: i64,
         c: &CorrectionRow<'_>,
         plan: &PlanRow<'_>,
+        query: Option<&QueryRow<'_>>,
     ) -> Result<()> {
         let tx = self.transaction()?;
         tx.execute(
             "INSERT INTO corrections (session_id, block, iteration, waypoint, q, norm, beta, corrected,
-                                      phi_planned, phi_corrected, weights_before, weights_after)
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+                                      phi_planned, phi_corrected, weights_before, weights_after,
+                                      candidates, probabilities)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)",
             params![
                 session,
                 c.block,
@@ -570,11 +677,132 @@ impl Store {
                 to_json(c.phi.1),
                 to_json(c.weights.0),
                 to_json(c.weights.1),
+                c.belief.map(|b| to_json(b.0)),
+                c.belief.map(|b| to_json(b.1)),
             ],
         )
         .map_err(StudioError::db("record a correction"))?;
         insert_plan(&tx, session, plan)?;
+        if let Some(q) = query {
+            tx.execute(
+                "INSERT INTO queries (session_id, block, iteration, waypoint, candidate_0, candidate_1,
+                                      norm_0, norm_1, corrected_0, corrected_1, probabilities, reliability)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+                params![
+                    session,
+                    c.block,
+                    c.iteration,
+                    q.waypoint,
+                    q.candidates[0],
+                    q.candidates[1],
+                    q.norms[0],
+                    q.norms[1],
+                    to_json(q.corrected[0]),
+                    to_json(q.corrected[1]),
+                    to_json(q.probabilities),
+                    q.reliability,
+                ],
+            )
+            .map_err(StudioError::db("record a query"))?;
+        }
         Self::commit(tx, "a correction")
+    }
+
+    /// Records the answer to the unanswered query of `iteration`: the option chosen, the
+    /// candidate it shows and the belief after it. Refused (with nothing written) if that
+    /// query does not exist or is answered already.
+    pub fn answer_query(
+        &mut self,
+        session: i64,
+        (block, iteration): (usize, usize),
+        choice: u8,
+        chosen: &str,
+        after: &[f64],
+    ) -> Result<()> {
+        let tx = self.transaction()?;
+        let changed = tx
+            .execute(
+                "UPDATE queries SET choice = ?4, chosen = ?5, probabilities_after = ?6,
+                        answered_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+                 WHERE session_id = ?1 AND block = ?2 AND iteration = ?3 AND choice IS NULL",
+                params![session, block, iteration, choice, chosen, to_json(after)],
+            )
+            .map_err(StudioError::db("record an answer"))?;
+        if changed != 1 {
+            return Err(StudioError::Conflict(format!(
+                "there is no unanswered query of correction {} in part {block}",
+                iteration + 1
+            )));
+        }
+        Self::commit(tx, "an answer")
+    }
+
+    /// The queries of a block, in order of the corrections they ask about.
+    pub fn queries(&self, session: i64, block: usize) -> Result<Vec<StoredQuery>> {
+        type Row = (
+            usize,
+            usize,
+            usize,
+            usize,
+            String,
+            String,
+            String,
+            String,
+            String,
+            f64,
+            Option<u8>,
+            Option<String>,
+        );
+        let mut statement = self
+            .conn
+            .prepare(
+                "SELECT iteration, waypoint, candidate_0, candidate_1, norm_0, norm_1, corrected_0,
+                        corrected_1, probabilities, reliability, choice, probabilities_after
+                 FROM queries WHERE session_id = ?1 AND block = ?2 ORDER BY iteration",
+            )
+            .map_err(StudioError::db("load the queries"))?;
+        let rows: Vec<Row> = statement
+            .query_map(params![session, block], |r| {
+                Ok((
+                    r.get(0)?,
+                    r.get(1)?,
+                    r.get(2)?,
+                    r.get(3)?,
+                    r.get(4)?,
+                    r.get(5)?,
+                    r.get(6)?,
+                    r.get(7)?,
+                    r.get(8)?,
+                    r.get(9)?,
+                    r.get(10)?,
+                    r.get(11)?,
+                ))
+            })
+            .map_err(StudioError::db("load the queries"))?
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .map_err(StudioError::db("load the queries"))?;
+        rows.into_iter()
+            .map(
+                |(iteration, waypoint, c0, c1, n0, n1, x0, x1, p, reliability, choice, after)| {
+                    Ok(StoredQuery {
+                        iteration,
+                        waypoint,
+                        candidates: [c0, c1],
+                        norms: [n0, n1],
+                        corrected: [
+                            from_json(&x0, "queries.corrected_0")?,
+                            from_json(&x1, "queries.corrected_1")?,
+                        ],
+                        probabilities: from_json(&p, "queries.probabilities")?,
+                        reliability,
+                        choice,
+                        probabilities_after: after
+                            .map(|a| from_json(&a, "queries.probabilities_after"))
+                            .transpose()?,
+                    })
+                },
+            )
+            .collect()
     }
 
     /// Records the two ratings of an iteration and, if `stop` says so, the end of the block's
@@ -787,7 +1015,8 @@ impl Store {
             .conn
             .prepare(
                 "SELECT c.iteration, c.norm, c.beta, c.phi_planned, c.phi_corrected,
-                        c.weights_after, p.trajectory, c.waypoint, c.q, c.corrected
+                        c.weights_after, p.trajectory, c.waypoint, c.q, c.corrected,
+                        c.candidates, c.probabilities
                  FROM corrections c JOIN plans p ON p.session_id = c.session_id
                       AND p.block = c.block AND p.iteration = c.iteration
                  WHERE c.session_id = ?1 AND c.block = ?2 ORDER BY c.iteration",
@@ -806,11 +1035,14 @@ impl Store {
                     r.get::<_, usize>(7)?,
                     r.get::<_, String>(8)?,
                     r.get::<_, String>(9)?,
+                    r.get::<_, Option<String>>(10)?,
+                    r.get::<_, Option<String>>(11)?,
                 ))
             })
             .map_err(StudioError::db("load the corrections"))?
             .collect::<std::result::Result<Vec<_>, _>>()
             .map_err(StudioError::db("load the corrections"))?;
+        let mut queries = self.queries(session, block)?.into_iter().peekable();
         rows.into_iter()
             .map(
                 |(
@@ -824,7 +1056,22 @@ impl Store {
                     waypoint,
                     q,
                     corrected,
+                    candidates,
+                    probabilities,
                 )| {
+                    let belief = match (candidates, probabilities) {
+                        (Some(c), Some(p)) => Some((
+                            from_json(&c, "corrections.candidates")?,
+                            from_json(&p, "corrections.probabilities")?,
+                        )),
+                        (None, None) => None,
+                        _ => {
+                            return Err(StudioError::Corrupt(format!(
+                                "correction {iteration} has candidates or probabilities but not both"
+                            )));
+                        }
+                    };
+                    let query = queries.next_if(|q| q.iteration == iteration);
                     Ok(StoredObservation {
                         iteration,
                         norm,
@@ -838,10 +1085,19 @@ impl Store {
                             from_json(&q, "corrections.q")?,
                         ),
                         corrected: from_json(&corrected, "corrections.corrected")?,
+                        belief,
+                        query,
                     })
                 },
             )
-            .collect()
+            .collect::<Result<Vec<_>>>()
+            .and_then(|observations| match queries.next() {
+                Some(q) => Err(StudioError::Corrupt(format!(
+                    "a query of correction {} in part {block}, which has no such correction",
+                    q.iteration
+                ))),
+                None => Ok(observations),
+            })
     }
 
     /// Whether the ratings of `iteration` are in.

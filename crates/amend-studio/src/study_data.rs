@@ -8,7 +8,7 @@ use rusqlite::{Connection, params};
 
 use crate::error::{Result, StudioError};
 use crate::protocol::Protocol;
-use crate::store::open_connection;
+use crate::store::{from_json, open_connection};
 
 /// One norm's part of one participant's session.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,10 +31,34 @@ pub struct BlockData {
     pub ratings: Vec<(u8, u8)>,
     /// The statements' ratings, in order.
     pub statements: Vec<u8>,
+    /// Under an adaptive norm, the belief after correction 1, 2, ... (and after its query's
+    /// answer, if one was given): each candidate with its probability. Empty under a fixed
+    /// norm.
+    pub beliefs: Vec<Vec<(String, f64)>>,
+    /// The answered queries, in order.
+    pub answers: Vec<Answer>,
     /// Whether the participant said "It's right now" before the last allowed correction.
     pub stopped_early: bool,
     /// Whether the statements are in.
     pub finished: bool,
+}
+
+/// An answer to "which one did you mean?".
+#[derive(Debug, Clone, PartialEq)]
+pub struct Answer {
+    /// The correction it was about (1-based).
+    pub correction: usize,
+    /// The two candidate norms shown, in the order shown.
+    pub shown: [String; 2],
+    /// The one chosen: 0 or 1.
+    pub choice: u8,
+}
+
+impl Answer {
+    /// The norm chosen.
+    pub fn chosen(&self) -> &str {
+        &self.shown[usize::from(self.choice.min(1))]
+    }
 }
 
 /// One participant.
@@ -156,6 +180,8 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
                     waypoints: Vec::new(),
                     ratings: Vec::new(),
                     statements: Vec::new(),
+                    beliefs: Vec::new(),
+                    answers: Vec::new(),
                 })
             },
         )?;
@@ -167,11 +193,30 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
             id,
             |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
         )?;
-        let corrections: Vec<(i64, i64)> = query(
+        type CorrectionRow = (i64, i64, i64, Option<String>, Option<String>);
+        let corrections: Vec<CorrectionRow> = query(
             conn,
-            "SELECT block, waypoint FROM corrections WHERE session_id = ?1 ORDER BY block, iteration",
+            "SELECT block, iteration, waypoint, candidates, probabilities FROM corrections
+             WHERE session_id = ?1 ORDER BY block, iteration",
             id,
-            |r| Ok((r.get(0)?, r.get(1)?)),
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
+        )?;
+        type QueryRow = (i64, i64, String, String, Option<u8>, Option<String>);
+        let queries: Vec<QueryRow> = query(
+            conn,
+            "SELECT block, iteration, norm_0, norm_1, choice, probabilities_after FROM queries
+             WHERE session_id = ?1 ORDER BY block, iteration",
+            id,
+            |r| {
+                Ok((
+                    r.get(0)?,
+                    r.get(1)?,
+                    r.get(2)?,
+                    r.get(3)?,
+                    r.get(4)?,
+                    r.get(5)?,
+                ))
+            },
         )?;
         let ratings: Vec<(i64, u8, u8)> = query(
             conn,
@@ -201,9 +246,38 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
             blocks[b].true_costs.push(true_cost);
             blocks[b].weight_errors.push(error);
         }
-        for (k, waypoint) in corrections {
+        for (k, iteration, waypoint, candidates, probabilities) in corrections {
             let b = block_at(&mut blocks, k)?;
             blocks[b].waypoints.push(waypoint as usize);
+            if let (Some(candidates), Some(probabilities)) = (candidates, probabilities) {
+                let names: Vec<String> = from_json(&candidates, "corrections.candidates")?;
+                let mut p: Vec<f64> = from_json(&probabilities, "corrections.probabilities")?;
+                let answered = queries
+                    .iter()
+                    .find(|q| (q.0, q.1) == (k, iteration))
+                    .and_then(|q| q.5.as_deref());
+                if let Some(after) = answered {
+                    p = from_json(after, "queries.probabilities_after")?;
+                }
+                if names.len() != p.len() {
+                    return Err(StudioError::Corrupt(format!(
+                        "session {token}: correction {} of block {k} has {} candidates and {} probabilities",
+                        iteration + 1,
+                        names.len(),
+                        p.len()
+                    )));
+                }
+                blocks[b].beliefs.push(names.into_iter().zip(p).collect());
+            }
+        }
+        for (k, iteration, first, second, choice, _) in queries {
+            let Some(choice) = choice else { continue };
+            let b = block_at(&mut blocks, k)?;
+            blocks[b].answers.push(Answer {
+                correction: iteration as usize + 1,
+                shown: [first, second],
+                choice,
+            });
         }
         for (k, corrected, planned) in ratings {
             let b = block_at(&mut blocks, k)?;

@@ -913,3 +913,574 @@ fn the_drawn_path_is_the_cup_path_of_the_library() {
         assert_eq!(tip, &[p.x, p.y, p.z]);
     }
 }
+
+// ---- the adaptive interpretation and its queries ---------------------------------------------
+
+/// A study of one adaptive part over three named candidates, asking after every correction, in
+/// one cell (so that two participants correct the same scene).
+const ADAPTIVE: &str = "waypoints = 11\nmax_corrections = 3\nscenes = [\"study-wide\"]\ninstructions = [\"anywhere\"]\nnorms = [\"adaptive:euclidean,velocity,rbf:3\"]\nask = true\n\n[beta]\n\"adaptive:euclidean,velocity,rbf:3\" = 200.0\n";
+
+fn database(studio: &Studio) -> rusqlite::Connection {
+    rusqlite::Connection::open(studio.dir.path().join("study.sqlite")).unwrap()
+}
+
+/// Every row of every table, as text: what a refused request must leave as it was.
+fn dump(studio: &Studio) -> Vec<String> {
+    let conn = database(studio);
+    let tables: Vec<String> = conn
+        .prepare("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")
+        .unwrap()
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    let mut rows = Vec::new();
+    for table in tables {
+        let mut statement = conn.prepare(&format!("SELECT * FROM {table}")).unwrap();
+        let columns = statement.column_count();
+        let mut query = statement.query([]).unwrap();
+        while let Some(row) = query.next().unwrap() {
+            let values: Vec<String> = (0..columns)
+                .map(|k| format!("{:?}", row.get_ref(k).unwrap()))
+                .collect();
+            rows.push(format!("{table}: {}", values.join(", ")));
+        }
+    }
+    rows
+}
+
+fn parse<T: serde::de::DeserializeOwned>(text: &str) -> T {
+    serde_json::from_str(text).unwrap()
+}
+
+/// A stored query: (norms shown, choice, belief when asked, belief after).
+type StoredQuery = ([String; 2], Option<u8>, Vec<f64>, Option<Vec<f64>>);
+
+/// A query as (chosen, over, belief when asked, belief after).
+type Answered = (String, String, Vec<f64>, Option<Vec<f64>>);
+
+/// The stored belief after each correction of session `token`, and its queries, in order.
+fn stored_beliefs(studio: &Studio, token: &str) -> (Vec<Vec<f64>>, Vec<StoredQuery>) {
+    let conn = database(studio);
+    let beliefs = conn
+        .prepare(
+            "SELECT c.probabilities FROM corrections c JOIN sessions s ON s.id = c.session_id
+             WHERE s.token = ?1 ORDER BY c.block, c.iteration",
+        )
+        .unwrap()
+        .query_map([token], |r| r.get::<_, String>(0))
+        .unwrap()
+        .map(|t| parse(&t.unwrap()))
+        .collect();
+    let queries = conn
+        .prepare(
+            "SELECT q.norm_0, q.norm_1, q.choice, q.probabilities, q.probabilities_after
+             FROM queries q JOIN sessions s ON s.id = q.session_id
+             WHERE s.token = ?1 ORDER BY q.block, q.iteration",
+        )
+        .unwrap()
+        .query_map([token], |r| {
+            Ok((
+                [r.get(0)?, r.get(1)?],
+                r.get(2)?,
+                parse(&r.get::<_, String>(3)?),
+                r.get::<_, Option<String>>(4)?.map(|t| parse(&t)),
+            ))
+        })
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    (beliefs, queries)
+}
+
+/// The configuration of `view`'s plan at `waypoint`, moved by `by` on joint 2.
+fn moved(view: &Value, waypoint: usize, by: f64) -> Vec<f64> {
+    let mut q: Vec<f64> =
+        serde_json::from_value(view["plan"]["waypoints"][waypoint].clone()).unwrap();
+    q[1] += by;
+    q
+}
+
+/// Checks an answer's update against the rule by hand: the chosen candidate's probability
+/// times 2r, the other shown one's times 2(1 - r), the rest unchanged, renormalised.
+fn check_answer_rule(before: &[f64], after: &[f64], chosen: usize, over: usize, r: f64) {
+    let scaled: Vec<f64> = (0..before.len())
+        .map(|k| {
+            before[k]
+                * if k == chosen {
+                    2.0 * r
+                } else if k == over {
+                    2.0 * (1.0 - r)
+                } else {
+                    1.0
+                }
+        })
+        .collect();
+    let total: f64 = scaled.iter().sum();
+    for (a, s) in after.iter().zip(&scaled) {
+        assert!(
+            (a - s / total).abs() < 1e-12,
+            "{after:?} vs {scaled:?} / {total}"
+        );
+    }
+}
+
+/// An adaptive study part that asks: the preview is the belief's mixture and leaves the belief
+/// as it was; the query comes after the ratings, names no norm, is stored with the correction
+/// and answered into the belief by the stated rule; refused answers change nothing; and a
+/// restarted server, in every phase of it, resumes with the identical belief (the part ends
+/// where it would have without the restarts). Export and analysis have the answers.
+#[tokio::test]
+async fn an_adaptive_part_asks_and_resumes_with_the_same_belief() {
+    let candidates = ["euclidean", "velocity", "rbf:3"];
+    let mut studio = studio_with(ADAPTIVE);
+    let mut runs = Vec::new();
+    for restart in [false, true] {
+        let participant = format!("P{}", u8::from(restart));
+        let view = new_study(&studio, &participant).await;
+        let token = view["token"].as_str().unwrap().to_string();
+        let at = |action: &str| {
+            format!("/api/sessions/{token}/{action}")
+                .trim_end_matches('/')
+                .to_string()
+        };
+        let mut view = studio.ok("POST", &at("begin"), None).await;
+        for (k, waypoint) in [3usize, 6, 5].into_iter().enumerate() {
+            let q = moved(&view, waypoint, 0.15 + 0.05 * k as f64);
+            let drag = json!({"waypoint": waypoint, "q": q});
+            let preview = studio.ok("POST", &at("drag"), Some(drag.clone())).await;
+            let again = studio.ok("POST", &at("drag"), Some(drag)).await;
+            assert_eq!(
+                preview["corrected"], again["corrected"],
+                "a preview changes no belief"
+            );
+            if k == 0 {
+                // One corrected point is no evidence of shape: the mixture is the plain mean of
+                // the candidates' extrapolations.
+                let plan = trajectory(&view["plan"]["waypoints"]);
+                let c = [Correction::new(waypoint, q.clone())];
+                let each: Vec<Trajectory> = candidates
+                    .iter()
+                    .map(|n| {
+                        extrapolate(&plan, &c, &n.parse::<Norm>().unwrap(), Goal::Fixed).unwrap()
+                    })
+                    .collect();
+                let got: Trajectory = serde_json::from_value(preview["corrected"].clone()).unwrap();
+                for (i, v) in got.as_flat().iter().enumerate() {
+                    let mean: f64 = each.iter().map(|x| x.as_flat()[i] / 3.0).sum();
+                    assert!((v - mean).abs() < 1e-12, "{v} vs {mean}");
+                }
+            }
+            view = studio
+                .ok(
+                    "POST",
+                    &at("correct"),
+                    Some(json!({"waypoint": waypoint, "q": q})),
+                )
+                .await;
+            assert_eq!(view["phase"], "rate", "the ratings come before the query");
+            assert_eq!(
+                trajectory(&view["corrected"]["waypoints"]),
+                serde_json::from_value::<Trajectory>(preview["corrected"].clone()).unwrap(),
+                "the correction learns from what the preview showed"
+            );
+            if restart && k == 1 {
+                studio = studio.restart_with(ADAPTIVE);
+                assert_eq!(studio.ok("GET", &at(""), None).await["phase"], "rate");
+            }
+            let asked = studio
+                .ok(
+                    "POST",
+                    &at("ratings"),
+                    Some(json!({"corrected": 5, "planned": 4})),
+                )
+                .await;
+            assert_eq!(asked["phase"], "ask");
+            let text = asked.to_string().to_lowercase();
+            for leak in ["euclidean", "velocity", "rbf", "adaptive"] {
+                assert!(!text.contains(leak), "'{leak}' shown to a participant");
+            }
+            let query = &asked["query"];
+            assert_eq!(query["correction"], k + 1);
+            assert_eq!(query["waypoint"], waypoint);
+            assert!(query["norms"].is_null());
+            // Refused requests while asking change nothing.
+            let before = dump(&studio);
+            studio
+                .refused(
+                    "POST",
+                    &at("answer"),
+                    Some(json!({"choice": 2})),
+                    400,
+                    "choice is 2, expected 0 or 1",
+                )
+                .await;
+            studio
+                .refused(
+                    "POST",
+                    &at("answer"),
+                    Some(json!({"choice": -1})),
+                    400,
+                    "invalid value",
+                )
+                .await;
+            studio
+                .refused(
+                    "POST",
+                    &at("answer"),
+                    Some(json!({"pick": 0})),
+                    400,
+                    "unknown field `pick`",
+                )
+                .await;
+            studio
+                .refused(
+                    "POST",
+                    &at("ratings"),
+                    Some(json!({"corrected": 5, "planned": 4})),
+                    409,
+                    "phase 'ask'",
+                )
+                .await;
+            studio
+                .refused(
+                    "POST",
+                    &at("drag"),
+                    Some(json!({"waypoint": 4, "q": q})),
+                    409,
+                    "phase 'ask', expected 'correct'",
+                )
+                .await;
+            studio
+                .refused(
+                    "POST",
+                    &at("correct"),
+                    Some(json!({"waypoint": 4, "q": q, "ask": true})),
+                    409,
+                    "phase 'ask'",
+                )
+                .await;
+            studio
+                .refused("POST", &at("stop"), None, 409, "phase 'ask'")
+                .await;
+            assert_eq!(dump(&studio), before, "a refused request wrote nothing");
+            if restart {
+                studio = studio.restart_with(ADAPTIVE);
+                let resumed = studio.ok("GET", &at(""), None).await;
+                assert_eq!(resumed["phase"], "ask");
+                assert_eq!(
+                    resumed["query"], asked["query"],
+                    "the same query after a restart"
+                );
+            }
+            // Answer by norm, not by position (the order shown is random): velocity if shown.
+            let (_, queries) = stored_beliefs(&studio, &token);
+            let (shown, choice, _, _) = &queries[k];
+            assert_eq!(*choice, None);
+            let pick = u8::from(shown[1] == "velocity");
+            view = studio
+                .ok("POST", &at("answer"), Some(json!({"choice": pick})))
+                .await;
+            assert_eq!(view["phase"], if k < 2 { "correct" } else { "statements" });
+            assert!(view["query"].is_null());
+            studio
+                .refused(
+                    "POST",
+                    &at("answer"),
+                    Some(json!({"choice": 0})),
+                    409,
+                    "expected 'ask'",
+                )
+                .await;
+            if restart && k == 0 {
+                studio = studio.restart_with(ADAPTIVE);
+                view = studio.ok("GET", &at(""), None).await;
+                assert_eq!(view["phase"], "correct");
+            }
+        }
+        let (beliefs, queries) = stored_beliefs(&studio, &token);
+        assert_eq!((beliefs.len(), queries.len()), (3, 3));
+        assert_eq!(beliefs[0], [1.0 / 3.0; 3], "one point: the prior");
+        for (k, (shown, choice, asked, after)) in queries.iter().enumerate() {
+            assert_eq!(
+                asked, &beliefs[k],
+                "asked of the belief after its correction"
+            );
+            let index = |n: &str| candidates.iter().position(|c| *c == n).unwrap();
+            let choice = usize::from(choice.unwrap());
+            let (chosen, over) = (index(&shown[choice]), index(&shown[1 - choice]));
+            check_answer_rule(asked, after.as_ref().unwrap(), chosen, over, 0.9);
+            // The two shown are the two most probable when asked.
+            let mut order: Vec<usize> = (0..3).collect();
+            order.sort_by(|&a, &b| asked[b].total_cmp(&asked[a]).then(a.cmp(&b)));
+            let mut pair = [chosen, over];
+            pair.sort();
+            let mut top = [order[0], order[1]];
+            top.sort();
+            assert_eq!(pair, top, "{asked:?}: shown {shown:?}");
+        }
+        // The order shown is random; what was chosen over what is not.
+        let answers: Vec<Answered> = queries
+            .iter()
+            .map(|(shown, choice, asked, after)| {
+                let c = usize::from(choice.unwrap());
+                (
+                    shown[c].clone(),
+                    shown[1 - c].clone(),
+                    asked.clone(),
+                    after.clone(),
+                )
+            })
+            .collect();
+        runs.push((beliefs, answers, stored_weights(&studio, &token)));
+        if !restart {
+            // Export and analysis: the part's statements, then its beliefs and answers.
+            studio
+                .ok(
+                    "POST",
+                    &at("statements"),
+                    Some(json!({"answers": [4, 4, 4, 4, 4, 4]})),
+                )
+                .await;
+            let conn =
+                amend_studio::study_data::open_existing(&studio.dir.path().join("study.sqlite"))
+                    .unwrap();
+            let data = amend_studio::study_data::load(&conn).unwrap();
+            let block = &data[0].blocks[0];
+            assert_eq!(block.beliefs.len(), 3);
+            assert_eq!(block.answers.len(), 3);
+            let mut csv = Vec::new();
+            amend_studio::export::write_csv(&data, &mut csv).unwrap();
+            let csv = String::from_utf8(csv).unwrap();
+            let (chosen, over, _, after) = &runs[0].1[0];
+            let after_first = after.as_ref().unwrap()[1];
+            assert!(
+                csv.contains(&format!(",1,belief:velocity,{after_first}\n")),
+                "{csv}"
+            );
+            assert!(csv.contains(&format!(",1,chose:{chosen},1\n")), "{csv}");
+            assert!(csv.contains(&format!(",1,chose:{over},0\n")), "{csv}");
+            let text = amend_studio::analysis::analyze(&data).to_string();
+            assert!(
+                text.contains("queries: which interpretation participants meant, 3 answers"),
+                "{text}"
+            );
+        }
+    }
+    assert_eq!(
+        runs[0], runs[1],
+        "restarts change neither the belief nor the weights"
+    );
+}
+
+fn stored_weights(studio: &Studio, token: &str) -> Vec<String> {
+    database(studio)
+        .prepare(
+            "SELECT c.weights_after FROM corrections c JOIN sessions s ON s.id = c.session_id
+             WHERE s.token = ?1 ORDER BY c.block, c.iteration",
+        )
+        .unwrap()
+        .query_map([token], |r| r.get(0))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect()
+}
+
+/// Exploring with adaptive: the page offers it, its candidates are the page's fixed norms, the
+/// belief is in the view, a query is asked only when asked for (and only under adaptive), an
+/// answer moves the belief by the rule, a restart restores the belief bit for bit, and a stored
+/// belief that does not replay is refused as corrupt.
+#[tokio::test]
+async fn exploring_with_adaptive_shows_the_belief_and_asks_when_told() {
+    let mut studio = studio();
+    let (_, view) = studio
+        .call("POST", "/api/sessions", Some(json!({"mode": "explore"})))
+        .await;
+    let token = view["token"].as_str().unwrap().to_string();
+    let at = |action: &str| {
+        format!("/api/sessions/{token}/{action}")
+            .trim_end_matches('/')
+            .to_string()
+    };
+    assert_eq!(
+        view["norms"],
+        json!(["euclidean", "velocity", "acceleration", "rbf:3", "adaptive"])
+    );
+    assert!(
+        view["belief"].is_null(),
+        "no belief before an adaptive correction"
+    );
+    let q = moved(&view, 4, 0.2);
+    let before = dump(&studio);
+    studio
+        .refused(
+            "POST",
+            &at("correct"),
+            Some(json!({"waypoint": 4, "q": q, "norm": "velocity", "ask": true})),
+            400,
+            "ask is true but the norm 'velocity' is fixed",
+        )
+        .await;
+    studio
+        .refused(
+            "POST",
+            &at("answer"),
+            Some(json!({"choice": 0})),
+            409,
+            "phase 'correct', expected 'ask'",
+        )
+        .await;
+    assert_eq!(dump(&studio), before, "refused requests wrote nothing");
+    let view = studio
+        .ok(
+            "POST",
+            &at("correct"),
+            Some(json!({"waypoint": 4, "q": q, "norm": "adaptive", "ask": true})),
+        )
+        .await;
+    assert_eq!(view["phase"], "ask");
+    let belief = &view["belief"];
+    assert_eq!(
+        belief["candidates"],
+        json!(["euclidean", "velocity", "acceleration", "rbf:3"])
+    );
+    assert_eq!(belief["probabilities"], json!([0.25, 0.25, 0.25, 0.25]));
+    // Uniform: the two shown are the first two candidates, in either order.
+    let shown: Vec<String> = serde_json::from_value(view["query"]["norms"].clone()).unwrap();
+    let mut sorted = shown.clone();
+    sorted.sort();
+    assert_eq!(sorted, ["euclidean", "velocity"]);
+    let plan: Trajectory = trajectory(&view["plan"]["waypoints"]);
+    assert_eq!(view["query"]["options"][0]["waypoints"][4], json!(q));
+    assert_ne!(
+        plan.to_rows()[4],
+        q,
+        "the new plan is not the corrected one"
+    );
+    let pick = shown.iter().position(|n| n == "velocity").unwrap();
+    let view = studio
+        .ok("POST", &at("answer"), Some(json!({"choice": pick})))
+        .await;
+    assert_eq!(view["phase"], "correct");
+    // By hand: 1/4 each, velocity x 1.8, Euclidean x 0.2: (0.05, 0.45, 0.25, 0.25).
+    let p: Vec<f64> = serde_json::from_value(view["belief"]["probabilities"].clone()).unwrap();
+    for (got, expected) in p.iter().zip([0.05, 0.45, 0.25, 0.25]) {
+        assert!((got - expected).abs() < 1e-15, "{p:?}");
+    }
+    assert_eq!(view["belief"]["mode"], "velocity");
+    // A second adaptive correction without a query: evidence, then no question.
+    let q2 = moved(&view, 7, -0.15);
+    let view = studio
+        .ok(
+            "POST",
+            &at("correct"),
+            Some(json!({"waypoint": 7, "q": q2, "norm": "adaptive"})),
+        )
+        .await;
+    assert_eq!(view["phase"], "correct");
+    assert!(view["query"].is_null());
+    assert_ne!(
+        view["belief"]["probabilities"],
+        json!(p),
+        "two points are evidence"
+    );
+    studio = studio.restart();
+    let resumed = studio.ok("GET", &at(""), None).await;
+    assert_eq!(
+        resumed["belief"], view["belief"],
+        "the belief replays bit for bit"
+    );
+    assert_eq!(resumed["weights"], view["weights"]);
+    // Previews under adaptive now show the belief's mixture, and leave it alone.
+    let drag = json!({"waypoint": 5, "q": moved(&view, 5, 0.1), "norm": "adaptive"});
+    studio.ok("POST", &at("drag"), Some(drag)).await;
+    assert_eq!(
+        studio.ok("GET", &at(""), None).await["belief"],
+        view["belief"]
+    );
+
+    // A stored belief that does not replay is refused as corrupt, as weights are.
+    let conn = database(&studio);
+    let stored: String = conn
+        .query_row(
+            "SELECT probabilities FROM corrections WHERE iteration = 1",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    let mut tampered: Vec<f64> = parse(&stored);
+    tampered[0] = f64::from_bits(tampered[0].to_bits() + 1);
+    conn.execute(
+        "UPDATE corrections SET probabilities = ?1 WHERE iteration = 1",
+        [serde_json::to_string(&tampered).unwrap()],
+    )
+    .unwrap();
+    drop(conn);
+    let studio = studio.restart();
+    studio
+        .refused("GET", &at(""), None, 500, "database holds unexpected data")
+        .await;
+    let (_, body) = studio.call("GET", &at(""), None).await;
+    assert!(body["error"].as_str().unwrap().contains("belief"), "{body}");
+}
+
+/// A database of schema version 1 (before the adaptive interpretation) is migrated when opened,
+/// and its sessions resume; a newer version than this studio's is refused.
+#[tokio::test]
+async fn a_version_1_database_is_migrated() {
+    let studio = studio();
+    let (_, view) = studio
+        .call("POST", "/api/sessions", Some(json!({"mode": "explore"})))
+        .await;
+    let token = view["token"].as_str().unwrap().to_string();
+    let q = moved(&view, 4, 0.2);
+    let corrected = studio
+        .ok(
+            "POST",
+            &format!("/api/sessions/{token}/correct"),
+            Some(json!({"waypoint": 4, "q": q, "norm": "velocity"})),
+        )
+        .await;
+    // Back to version 1: what version 2 added, removed.
+    let conn = database(&studio);
+    conn.execute_batch(
+        "DROP TABLE queries;
+         ALTER TABLE corrections DROP COLUMN candidates;
+         ALTER TABLE corrections DROP COLUMN probabilities;
+         PRAGMA user_version = 1;",
+    )
+    .unwrap();
+    drop(conn);
+    let studio = studio.restart();
+    let resumed = studio
+        .ok("GET", &format!("/api/sessions/{token}"), None)
+        .await;
+    assert_eq!(resumed["weights"], corrected["weights"]);
+    let conn = database(&studio);
+    let version: i64 = conn
+        .query_row("PRAGMA user_version", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(version, amend_studio::store::SCHEMA_VERSION);
+    let columns: Vec<String> = conn
+        .prepare("SELECT name FROM pragma_table_info('corrections')")
+        .unwrap()
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    assert!(
+        columns.ends_with(&["candidates".to_string(), "probabilities".to_string()]),
+        "{columns:?}"
+    );
+    let queries: i64 = conn
+        .query_row("SELECT count(*) FROM queries", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(queries, 0);
+    conn.execute_batch("PRAGMA user_version = 9;").unwrap();
+    drop(conn);
+    let err = App::new(config(&studio.dir)).unwrap_err().to_string();
+    assert!(
+        err.contains("has schema version 9, this studio reads version 2"),
+        "{err}"
+    );
+}

@@ -1,6 +1,7 @@
 //! `amend studio` in a real browser: crates/amend-studio/e2e/studio.test.mjs drives Debian's
-//! Chromium through the page (pick a waypoint, drag the cup, switch the norm, correct, run a
-//! study session, rate, kill the server with SIGKILL, restart it and resume). This test runs
+//! Chromium through the page (pick a waypoint, drag the cup, switch the norm, correct, correct
+//! under the adaptive interpretation and answer its query, run a study session, rate, kill the
+//! server with SIGKILL, restart it and resume). This test runs
 //! that script on the `amend` binary under test and checks what the page drew against the
 //! database and against `amend extrapolate` on the same plan and correction.
 //!
@@ -65,12 +66,15 @@ fn session_id(db: &Connection, token: &str) -> i64 {
 }
 
 /// Checks one preview the page drew: the database has it as drawn, it extrapolates the
-/// plan the database has for its iteration, and the library gives the same trajectory.
+/// plan the database has for its iteration, and the library gives the same trajectory (under
+/// `adaptive` with no correction before it, the plain mean of the `candidates`' extrapolations:
+/// one corrected point is no evidence, so the belief is uniform).
 fn check_preview(
     db: &Connection,
     session: i64,
     preview: &Value,
     norm: Option<&str>,
+    candidates: &[String],
 ) -> Vec<Vec<f64>> {
     let id = preview["id"].as_i64().unwrap();
     let (stored_session, block, iteration, waypoint, q, stored_norm, corrected): (
@@ -117,11 +121,27 @@ fn check_preview(
         matrix(&preview["plan"]),
         "the page's plan is the stored one"
     );
-    let library = library_extrapolation(&plan, waypoint as usize, &q, &stored_norm);
+    let library = if stored_norm == "adaptive" {
+        assert!(!candidates.is_empty(), "adaptive needs its candidates");
+        let each: Vec<Vec<Vec<f64>>> = candidates
+            .iter()
+            .map(|c| library_extrapolation(&plan, waypoint as usize, &q, c))
+            .collect();
+        let share = 1.0 / each.len() as f64;
+        (0..plan.len())
+            .map(|t| {
+                (0..q.len())
+                    .map(|j| each.iter().map(|x| share * x[t][j]).sum())
+                    .collect()
+            })
+            .collect()
+    } else {
+        library_extrapolation(&plan, waypoint as usize, &q, &stored_norm)
+    };
     let difference = largest_difference(&drawn, &library);
     assert!(
         difference <= TOLERANCE,
-        "drawn vs amend extrapolate --norm {stored_norm}: largest difference {difference:e}"
+        "drawn vs amend extrapolate --norm {stored_norm} ({candidates:?}): largest difference {difference:e}"
     );
     // The correction is where the person put it.
     assert!(largest_difference(&[drawn[waypoint as usize].clone()], &[q]) <= TOLERANCE);
@@ -190,8 +210,20 @@ fn the_studio_in_a_real_browser() {
     let explore = &result["explore"];
     let session = session_id(&db, explore["token"].as_str().unwrap());
     let previews = explore["previews"].as_array().unwrap();
-    let first = check_preview(&db, session, &previews[0], previews[0]["norm"].as_str());
-    let second = check_preview(&db, session, &previews[1], previews[1]["norm"].as_str());
+    let first = check_preview(
+        &db,
+        session,
+        &previews[0],
+        previews[0]["norm"].as_str(),
+        &[],
+    );
+    let second = check_preview(
+        &db,
+        session,
+        &previews[1],
+        previews[1]["norm"].as_str(),
+        &[],
+    );
     assert!(
         largest_difference(&first, &second) > 1e-6,
         "two norms spread the same correction differently"
@@ -233,10 +265,68 @@ fn the_studio_in_a_real_browser() {
         }
     }
 
+    // Exploring under adaptive: the preview was the candidates' mixture, and the answer to the
+    // query is stored and moved the belief by the rule (reliability 0.9: the chosen
+    // candidate's probability x 1.8, the other shown one's x 0.2, renormalised).
+    let adaptive = &result["adaptive"];
+    let candidates: Vec<String> =
+        serde_json::from_value(adaptive["asked"]["candidates"].clone()).unwrap();
+    check_preview(
+        &db,
+        session,
+        &adaptive["preview"],
+        Some("adaptive"),
+        &candidates,
+    );
+    let (norms, choice, chosen, asked, after): (String, i64, String, String, String) = db
+        .query_row(
+            "SELECT norm_0 || ',' || norm_1, choice, chosen, probabilities, probabilities_after
+             FROM queries WHERE session_id = ?1",
+            [session],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
+        )
+        .unwrap();
+    let shown: Vec<String> = serde_json::from_value(adaptive["norms"].clone()).unwrap();
+    assert_eq!(norms, shown.join(","), "the query shown is the stored one");
+    assert_eq!(choice, adaptive["choice"].as_i64().unwrap());
+    assert_eq!(chosen, shown[choice as usize]);
+    let asked: Vec<f64> = serde_json::from_str(&asked).unwrap();
+    let after: Vec<f64> = serde_json::from_str(&after).unwrap();
+    let page_asked: Vec<f64> =
+        serde_json::from_value(adaptive["asked"]["probabilities"].clone()).unwrap();
+    let page_after: Vec<f64> =
+        serde_json::from_value(adaptive["answered"]["probabilities"].clone()).unwrap();
+    assert_eq!(asked, page_asked, "the page showed the stored belief");
+    assert_eq!(
+        after, page_after,
+        "the page shows the belief after the answer"
+    );
+    let index = |n: &str| candidates.iter().position(|c| c == n).unwrap();
+    let (c, o) = (
+        index(&shown[choice as usize]),
+        index(&shown[1 - choice as usize]),
+    );
+    let scaled: Vec<f64> = (0..asked.len())
+        .map(|k| {
+            asked[k]
+                * if k == c {
+                    1.8
+                } else if k == o {
+                    0.2
+                } else {
+                    1.0
+                }
+        })
+        .collect();
+    let total: f64 = scaled.iter().sum();
+    for (a, s) in after.iter().zip(&scaled) {
+        assert!((a - s / total).abs() < 1e-12, "{after:?} vs {scaled:?}");
+    }
+
     // The study: the preview, the ratings and statements as submitted, resumed after SIGKILL.
     let study = &result["study"];
     let session = session_id(&db, study["token"].as_str().unwrap());
-    check_preview(&db, session, &study["preview"], None);
+    check_preview(&db, session, &study["preview"], None, &[]);
     let ratings: (i64, i64) = db
         .query_row(
             "SELECT corrected, planned FROM ratings WHERE session_id = ?1 AND block = 0 AND iteration = 0",

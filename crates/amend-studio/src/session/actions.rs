@@ -1,17 +1,18 @@
 //! What a person does in a session: drag (preview the extrapolation), correct (learn and
-//! replan), rate, stop, answer the statements. Each checks its request and the phase first.
+//! replan), rate, answer a query, stop, answer the statements. Each checks its request and the
+//! phase first.
 
 use std::sync::Mutex;
 use std::time::Instant;
 
-use amend_core::{Correction, Goal, Trajectory, extrapolate};
+use amend_core::{Correction, Goal, Interpreter, Trajectory, extrapolate};
 use amend_learn::LearnError;
 use serde::{Deserialize, Serialize};
 
-use super::{Mode, Phase, Session, SessionLearner, with_store};
+use super::{Mode, Phase, Session, SessionLearner, belief_state, with_store};
 use crate::error::{Result, StudioError};
 use crate::protocol::NamedNorm;
-use crate::store::{CorrectionRow, PlanRow, PreviewRow, Store};
+use crate::store::{CorrectionRow, PlanRow, PreviewRow, QueryRow, Store, StoredQuery};
 use crate::world::{ArmPose, plan_ms};
 
 /// `POST /api/sessions/{token}/drag`: a waypoint moved, by its cup or by its joints.
@@ -42,6 +43,19 @@ pub struct CorrectRequest {
     /// The norm (exploration only).
     #[serde(default)]
     pub norm: Option<String>,
+    /// Ask which of the two most probable interpretations was meant, after the correction
+    /// (exploration only, under an adaptive norm; a study's protocol decides).
+    #[serde(default)]
+    pub ask: Option<bool>,
+}
+
+/// `POST /api/sessions/{token}/answer`: which interpretation of the last correction the
+/// person meant.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnswerRequest {
+    /// The option chosen: 0 (the first shown) or 1 (the second).
+    pub choice: u8,
 }
 
 /// `POST /api/sessions/{token}/ratings`.
@@ -150,15 +164,36 @@ impl Session {
         Ok(())
     }
 
-    fn extrapolate(&self, waypoint: usize, q: &[f64], norm: &NamedNorm) -> Result<Trajectory> {
+    /// The trajectory a correction would be read as: under a fixed norm its extrapolation;
+    /// under an adaptive one the mixture of the session's belief once it has taken this
+    /// correction as evidence (what Correct would learn from), computed on a copy so that the
+    /// session's belief does not change.
+    fn interpret(&self, waypoint: usize, q: &[f64], norm: &NamedNorm) -> Result<Trajectory> {
         let correction = Correction::new(waypoint, q.to_vec());
-        extrapolate(
-            &self.plan,
-            std::slice::from_ref(&correction),
-            &norm.norm,
-            Goal::Fixed,
-        )
-        .map_err(|e| StudioError::Unprocessable(format!("extrapolation under {}: {e}", norm.name)))
+        let mut interpreter = self.learner.interpreter_for(norm)?;
+        interpreter
+            .interpret(&self.plan, std::slice::from_ref(&correction), Goal::Fixed)
+            .map_err(|e| {
+                StudioError::Unprocessable(format!("extrapolation under {}: {e}", norm.name))
+            })
+    }
+
+    /// Whether a correction under `norm` is followed by a query: the protocol's `ask` in a
+    /// study (for an adaptive part), the request's `ask` when exploring.
+    fn asks(&self, norm: &NamedNorm, asked: Option<bool>) -> Result<bool> {
+        match (self.mode, asked) {
+            (Mode::Study, None) => Ok(self.protocol.ask && norm.is_adaptive()),
+            (Mode::Study, Some(_)) => Err(StudioError::BadRequest(
+                "ask: a study session's queries are set by the protocol; leave it out".into(),
+            )),
+            (Mode::Explore, Some(true)) if !norm.is_adaptive() => {
+                Err(StudioError::BadRequest(format!(
+                    "ask is true but the norm '{}' is fixed: only an adaptive norm has interpretations to ask about",
+                    norm.name
+                )))
+            }
+            (Mode::Explore, asked) => Ok(asked.unwrap_or(false)),
+        }
     }
 
     /// Previews a correction: the configuration (IK for a cup target), the extrapolated
@@ -193,7 +228,7 @@ impl Session {
             0.0
         };
         let extrapolate_clock = Instant::now();
-        let corrected = self.extrapolate(request.waypoint, &q, norm)?;
+        let corrected = self.interpret(request.waypoint, &q, norm)?;
         let extrapolate_ms = ms_since(extrapolate_clock);
         let tips = self.world.tip_path(&corrected)?;
         let pose = self.world.pose(&q)?;
@@ -232,25 +267,27 @@ impl Session {
         })
     }
 
-    /// Commits a correction: one learning step (extrapolate it under the norm, let the
-    /// session's learner observe it, replan warm-started), recorded with the new plan in one
-    /// transaction; the session's learner and plan change only once that is written.
+    /// Commits a correction: one learning step (read it under the norm, an adaptive belief
+    /// taking it as evidence; let the session's learner observe it; replan warm-started),
+    /// recorded with the new plan, the belief and the query it raises in one transaction; the
+    /// session's learner, belief and plan change only once that is written.
     pub fn correct(&mut self, request: &CorrectRequest, store: &Mutex<Store>) -> Result<f64> {
         self.expect_phase(Phase::Correct, "correct")?;
         self.check_corrections_left()?;
         self.check_waypoint(request.waypoint)?;
         self.world.check_configuration(&request.q)?;
         let norm = self.norm_for(request.norm.as_deref())?.clone();
+        let ask = self.asks(&norm, request.ask)?;
         let mut learner = match self.learner.for_norm(&self.protocol, &norm)? {
             Some(fresh) => fresh,
             None => self.learner.duplicate(),
         };
         let correction = Correction::new(request.waypoint, request.q.clone());
-        let step = amend_learn::step(
+        let step = amend_learn::step_interpreted(
             self.world.task(),
             &self.plan,
             std::slice::from_ref(&correction),
-            &norm.norm,
+            &mut learner.interpreter,
             learner.learner.as_mut(),
         )
         .map_err(|e| match e {
@@ -259,6 +296,13 @@ impl Session {
             }
             other => other.into(),
         })?;
+        let belief = belief_state(&learner.interpreter);
+        let query = match (&learner.interpreter, ask) {
+            (Interpreter::Adaptive(b), true) => {
+                self.query(b, &correction, self.protocol.ask_reliability)?
+            }
+            _ => None,
+        };
         let row = CorrectionRow {
             block: self.block,
             iteration: self.iteration,
@@ -268,7 +312,16 @@ impl Session {
             corrected: &step.corrected,
             phi: (&step.phi, &step.phi_corrected),
             weights: (&step.weights_before, &step.weights),
+            belief: belief.as_ref().map(|(c, p)| (c.as_slice(), p.as_slice())),
         };
+        let query_row = query.as_ref().map(|q| QueryRow {
+            waypoint: q.waypoint,
+            candidates: q.candidates,
+            norms: [&q.norms[0], &q.norms[1]],
+            corrected: [&q.corrected[0], &q.corrected[1]],
+            probabilities: &q.probabilities,
+            reliability: q.reliability,
+        });
         let ms = plan_ms(&step.plan);
         let plan_row = PlanRow {
             block: self.block,
@@ -279,16 +332,111 @@ impl Session {
             score: self.world.score(&step.weights, &step.plan.trajectory),
             ms,
         };
-        with_store(store, |s| s.commit_correction(self.id, &row, &plan_row))?;
+        with_store(store, |s| {
+            s.commit_correction(self.id, &row, &plan_row, query_row.as_ref())
+        })?;
         self.iteration += 1;
         self.plan = step.plan.trajectory;
         self.weights = step.weights;
         self.learner = learner;
         self.corrected = Some(step.corrected);
-        if self.mode == Mode::Study {
-            self.phase = Phase::Rate;
-        }
+        self.phase = match (self.mode, &query) {
+            (Mode::Study, _) => Phase::Rate,
+            (Mode::Explore, Some(_)) => Phase::Ask,
+            (Mode::Explore, None) => Phase::Correct,
+        };
+        self.query = query;
         Ok(ms)
+    }
+
+    /// The query after `correction` of the current plan under `belief` (which has taken it
+    /// as evidence): the two most probable candidates (the more probable first, ties to the
+    /// earlier candidate), each with its extrapolation of the correction, shown in random
+    /// order. None if the belief has one candidate only.
+    fn query(
+        &self,
+        belief: &amend_core::Belief,
+        correction: &Correction,
+        reliability: f64,
+    ) -> Result<Option<StoredQuery>> {
+        let p = belief.probabilities();
+        if p.len() < 2 {
+            return Ok(None);
+        }
+        let mut order: Vec<usize> = (0..p.len()).collect();
+        order.sort_by(|&a, &b| p[b].total_cmp(&p[a]).then(a.cmp(&b)));
+        let mut candidates = [order[0], order[1]];
+        if rand::random::<bool>() {
+            candidates.swap(0, 1);
+        }
+        let read = |k: usize| {
+            let norm = &belief.candidates()[k];
+            extrapolate(
+                &self.plan,
+                std::slice::from_ref(correction),
+                norm,
+                Goal::Fixed,
+            )
+            .map_err(|e| StudioError::Unprocessable(format!("extrapolation under {norm}: {e}")))
+        };
+        Ok(Some(StoredQuery {
+            iteration: self.iteration,
+            waypoint: correction.index,
+            candidates,
+            norms: candidates.map(|k| belief.candidates()[k].to_string()),
+            corrected: [read(candidates[0])?, read(candidates[1])?],
+            probabilities: p,
+            reliability,
+            choice: None,
+            probabilities_after: None,
+        }))
+    }
+
+    /// Records which interpretation of the last correction the person meant: the belief
+    /// takes the answer as a comparison of the two candidates shown (`Belief::prefer`, with
+    /// the protocol's `ask_reliability`), written before the session's belief changes.
+    pub fn answer(&mut self, request: &AnswerRequest, store: &Mutex<Store>) -> Result<()> {
+        self.expect_phase(Phase::Ask, "answer a query")?;
+        let query = self.query.as_ref().ok_or_else(|| {
+            StudioError::Conflict("there is no query to answer: correct first".into())
+        })?;
+        let (chosen, over) = match request.choice {
+            0 => (query.candidates[0], query.candidates[1]),
+            1 => (query.candidates[1], query.candidates[0]),
+            other => {
+                return Err(StudioError::BadRequest(format!(
+                    "choice is {other}, expected 0 or 1 (the first or the second interpretation shown)"
+                )));
+            }
+        };
+        let mut interpreter = self.learner.interpreter.clone();
+        let Interpreter::Adaptive(belief) = &mut interpreter else {
+            return Err(StudioError::Corrupt(
+                "a query is pending under a fixed norm".into(),
+            ));
+        };
+        belief
+            .prefer(chosen, over, query.reliability)
+            .map_err(|e| StudioError::Corrupt(format!("the pending query: {e}")))?;
+        let after = belief.probabilities();
+        let chosen_norm = belief.candidates()[chosen].to_string();
+        with_store(store, |s| {
+            s.answer_query(
+                self.id,
+                (self.block, query.iteration),
+                request.choice,
+                &chosen_norm,
+                &after,
+            )
+        })?;
+        self.learner.interpreter = interpreter;
+        self.query = None;
+        self.phase = match self.mode {
+            Mode::Explore => Phase::Correct,
+            Mode::Study if self.iteration >= self.protocol.max_corrections => Phase::Statements,
+            Mode::Study => Phase::Correct,
+        };
+        Ok(())
     }
 
     fn check_rating(&self, what: &str, value: u8) -> Result<()> {
@@ -319,7 +467,9 @@ impl Session {
             )
         })?;
         self.corrected = None;
-        self.phase = if done {
+        self.phase = if self.query.is_some() {
+            Phase::Ask
+        } else if done {
             Phase::Statements
         } else {
             Phase::Correct

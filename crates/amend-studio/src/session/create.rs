@@ -217,6 +217,7 @@ impl Session {
             weights,
             learner,
             corrected: None,
+            query: None,
         })
     }
 }

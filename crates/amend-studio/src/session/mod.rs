@@ -3,12 +3,14 @@
 //! A study session walks through its blocks (one norm each, in the assigned order):
 //!
 //! ```text
-//! goal -> correct -> rate -> correct -> rate ... -> statements -> goal (next norm) ... -> done
+//! goal -> correct -> rate [-> ask] -> correct -> rate [-> ask] ... -> statements -> goal (next norm) ... -> done
 //! ```
 //!
 //! `goal` shows the optimal trajectory; `correct` takes drags and one correction; `rate` takes
-//! the two ratings of that iteration; after `max_corrections` corrections, or "It's right now",
-//! `statements` takes the block's statements. An exploration session stays in `correct`.
+//! the two ratings of that iteration; `ask` (under an adaptive norm, when the protocol asks)
+//! takes the answer to "which one did you mean?"; after `max_corrections` corrections, or
+//! "It's right now", `statements` takes the block's statements. An exploration session stays
+//! in `correct`, but for `ask` after a correction that asked.
 //!
 //! Every action checks the request and the phase, computes, writes the database, and only
 //! then changes the session in memory: memory is never ahead of the database, so a session
@@ -20,19 +22,19 @@ mod view;
 
 use std::sync::{Arc, Mutex};
 
-use amend_core::{Learner, Trajectory};
+use amend_core::{Belief, Goal, Interpreter, Learner, Trajectory};
 use serde::Serialize;
 
 pub use actions::{
-    CorrectRequest, DragAnswer, DragRequest, RatingsRequest, ServerTimes, StatementsRequest,
-    TimingRequest,
+    AnswerRequest, CorrectRequest, DragAnswer, DragRequest, RatingsRequest, ServerTimes,
+    StatementsRequest, TimingRequest,
 };
 pub use create::CreateRequest;
 pub use view::SessionView;
 
 use crate::error::{Result, StudioError};
 use crate::protocol::{Instruction, NamedNorm, Protocol};
-use crate::store::{Store, StoredObservation, StoredSession};
+use crate::store::{Store, StoredObservation, StoredQuery, StoredSession};
 use crate::world::SceneWorld;
 
 /// Where a session is.
@@ -45,6 +47,8 @@ pub enum Phase {
     Correct,
     /// Waiting for the two ratings of the last correction.
     Rate,
+    /// Waiting for the answer to "which one did you mean?" about the last correction.
+    Ask,
     /// Waiting for the block's statements.
     Statements,
     /// Every block is done.
@@ -77,14 +81,17 @@ struct Block {
     label: String,
 }
 
-/// The session's learner and the norm (by name) and rate it learns at.
+/// The session's learner and interpreter, and the norm (by name) and rate they learn at.
 ///
 /// A study part keeps one learner through all its corrections, so a learner with a belief
-/// (kalman) carries it from one correction to the next. In exploration the norm may change
-/// from one correction to the next, and with it the rate: the learner is then started afresh
-/// from the current weights at the new norm's rate.
+/// (kalman) carries it from one correction to the next; likewise one interpreter, so an
+/// adaptive part's belief over norms grows with every correction (and every answer to a
+/// query). In exploration the norm may change from one correction to the next, and with it
+/// the rate: both are then started afresh, the learner from the current weights at the new
+/// norm's rate, the interpreter from a uniform belief.
 struct SessionLearner {
     learner: Box<dyn Learner>,
+    interpreter: Interpreter,
     norm: String,
 }
 
@@ -93,12 +100,26 @@ impl std::fmt::Debug for SessionLearner {
         f.debug_struct("SessionLearner")
             .field("norm", &self.norm)
             .field("weights", &self.learner.weights())
+            .field(
+                "belief",
+                &self.interpreter.belief().map(Belief::probabilities),
+            )
             .finish_non_exhaustive()
     }
 }
 
+/// The belief's labels and probabilities, as stored with a correction.
+fn belief_state(interpreter: &Interpreter) -> Option<(Vec<String>, Vec<f64>)> {
+    interpreter.belief().map(|b| {
+        (
+            b.candidates().iter().map(|c| c.to_string()).collect(),
+            b.probabilities(),
+        )
+    })
+}
+
 impl SessionLearner {
-    /// A learner for `norm` at its rate, starting from `initial`.
+    /// A learner for `norm` at its rate, starting from `initial`, and a fresh interpreter.
     fn new(protocol: &Protocol, norm: &NamedNorm, initial: &[f64]) -> Result<Self> {
         let learner = protocol
             .learner
@@ -106,6 +127,7 @@ impl SessionLearner {
             .map_err(amend_learn::LearnError::from)?;
         Ok(SessionLearner {
             learner,
+            interpreter: norm.start()?,
             norm: norm.name.clone(),
         })
     }
@@ -115,6 +137,7 @@ impl SessionLearner {
     fn duplicate(&self) -> Self {
         SessionLearner {
             learner: self.learner.clone_box(),
+            interpreter: self.interpreter.clone(),
             norm: self.norm.clone(),
         }
     }
@@ -128,9 +151,20 @@ impl SessionLearner {
         Ok(Some(Self::new(protocol, norm, self.learner.weights())?))
     }
 
-    /// The learner of a part rebuilt from its stored corrections, replayed in order from
-    /// w_0 = 0 through the same steps as when they were made; the weights it ends with must
-    /// be the stored ones, bit for bit.
+    /// The interpreter a correction (or a preview) under `norm` reads with: a copy of this
+    /// one if it reads at that norm, else a fresh one.
+    fn interpreter_for(&self, norm: &NamedNorm) -> Result<Interpreter> {
+        if self.norm == norm.name {
+            Ok(self.interpreter.clone())
+        } else {
+            norm.start()
+        }
+    }
+
+    /// The learner and interpreter of a part rebuilt from its stored corrections, replayed
+    /// in order from w_0 = 0 and a uniform belief through the same steps as when they were
+    /// made (each answered query's answer after its correction); the weights, and the
+    /// belief after every correction and every answer, must be the stored ones, bit for bit.
     fn replay(
         protocol: &Protocol,
         first: &NamedNorm,
@@ -141,16 +175,38 @@ impl SessionLearner {
         let features = world.feature_names().len();
         let mut current = Self::new(protocol, first, &vec![0.0; features])?;
         for o in observations {
+            let correction = o.iteration + 1;
             let norm = norm_named(&o.norm, o.beta)?;
             if let Some(fresh) = current.for_norm(protocol, &norm)? {
                 current = fresh;
             }
+            // The interpreter reads the stored correction as it did (an adaptive one takes it
+            // as evidence) and must give the stored extrapolation.
+            if current.interpreter.belief().is_some() {
+                let read = current
+                    .interpreter
+                    .interpret(&o.plan, std::slice::from_ref(&o.correction), Goal::Fixed)
+                    .map_err(amend_learn::LearnError::from)?;
+                if read != o.corrected {
+                    return Err(StudioError::Corrupt(format!(
+                        "replaying correction {correction} under {} gives another extrapolation than the stored one",
+                        o.norm
+                    )));
+                }
+            }
+            let replayed = belief_state(&current.interpreter);
+            if replayed != o.belief {
+                return Err(StudioError::Corrupt(format!(
+                    "replaying correction {correction} under {} gives the belief {replayed:?}, but {:?} is stored",
+                    o.norm, o.belief
+                )));
+            }
             // The geometry is recomputed from the stored plan and correction, by the same code
-            // as when the correction was made.
+            // as when the correction was made (in the interpreter's norm: the belief's mode).
             let geometry = amend_learn::geometry_for(
                 current.learner.as_ref(),
                 world.task(),
-                &norm.norm,
+                current.interpreter.norm(),
                 &o.plan,
                 &o.corrected,
                 std::slice::from_ref(&o.correction),
@@ -170,14 +226,53 @@ impl SessionLearner {
             amend_learn::learn(current.learner.as_mut(), &observed)?;
             if current.learner.weights() != o.weights_after.as_slice() {
                 return Err(StudioError::Corrupt(format!(
-                    "replaying correction {} gives weights {:?}, but {:?} are stored",
-                    o.iteration,
+                    "replaying correction {correction} gives weights {:?}, but {:?} are stored",
                     current.learner.weights(),
                     o.weights_after
                 )));
             }
+            if let Some(query) = &o.query {
+                current.replay_query(query, correction)?;
+            }
         }
         Ok(current)
+    }
+
+    /// Replays a stored query after its correction: it was asked of this belief (the stored
+    /// belief when asked is checked above), and an answer moves the belief as it did.
+    fn replay_query(&mut self, query: &StoredQuery, correction: usize) -> Result<()> {
+        let corrupt = |m: String| {
+            StudioError::Corrupt(format!("the query after correction {correction}: {m}"))
+        };
+        let Interpreter::Adaptive(belief) = &mut self.interpreter else {
+            return Err(corrupt("it was asked under a fixed norm".into()));
+        };
+        if belief.probabilities() != query.probabilities {
+            return Err(corrupt(format!(
+                "the belief replays to {:?}, but it was asked of {:?}",
+                belief.probabilities(),
+                query.probabilities
+            )));
+        }
+        let Some(choice) = query.choice else {
+            return Ok(());
+        };
+        let (chosen, over) = match choice {
+            0 => (query.candidates[0], query.candidates[1]),
+            1 => (query.candidates[1], query.candidates[0]),
+            other => return Err(corrupt(format!("choice {other}"))),
+        };
+        belief
+            .prefer(chosen, over, query.reliability)
+            .map_err(|e| corrupt(e.to_string()))?;
+        if query.probabilities_after.as_deref() != Some(belief.probabilities().as_slice()) {
+            return Err(corrupt(format!(
+                "the answer replays to the belief {:?}, but {:?} is stored",
+                belief.probabilities(),
+                query.probabilities_after
+            )));
+        }
+        Ok(())
     }
 }
 
@@ -199,6 +294,8 @@ pub struct Session {
     weights: Vec<f64>,
     learner: SessionLearner,
     corrected: Option<Trajectory>,
+    /// The query about the last correction, until it is answered.
+    query: Option<StoredQuery>,
 }
 
 /// Runs `f` on the store, whatever a panicking holder left behind (every write is a
@@ -243,16 +340,18 @@ impl Session {
             .as_deref()
             .map(|i| i.parse::<Instruction>().map_err(corrupt))
             .transpose()?;
+        let explore = mode == Mode::Explore;
+        let norm_named = |name: &str, beta: f64| -> Result<NamedNorm> {
+            protocol
+                .stored_norm(name, beta, explore)
+                .map_err(|e| corrupt(format!("norm '{name}': {e}")))
+        };
         let blocks = stored
             .blocks
             .iter()
             .map(|b| {
                 Ok(Block {
-                    norm: NamedNorm {
-                        name: b.norm.clone(),
-                        norm: b.norm.parse().map_err(|e| corrupt(format!("{e}")))?,
-                        beta: b.beta,
-                    },
+                    norm: norm_named(&b.norm, b.beta)?,
                     label: b.label.clone(),
                 })
             })
@@ -279,12 +378,20 @@ impl Session {
             Ok((latest, rated, corrected, s.observations(id, block)?))
         })?;
         let state = &stored.blocks[block];
+        // A query is pending if the latest correction raised one that is not answered.
+        let pending = observations
+            .last()
+            .filter(|o| o.iteration + 1 == latest.iteration)
+            .and_then(|o| o.query.clone())
+            .filter(|q| q.choice.is_none());
         let phase = match (mode, current) {
+            (Mode::Explore, _) if pending.is_some() => Phase::Ask,
             (Mode::Explore, _) => Phase::Correct,
             (Mode::Study, None) => Phase::Done,
             (Mode::Study, Some(_)) if !state.started => Phase::Goal,
-            (Mode::Study, Some(_)) if state.stopped => Phase::Statements,
             (Mode::Study, Some(_)) if !rated => Phase::Rate,
+            (Mode::Study, Some(_)) if pending.is_some() => Phase::Ask,
+            (Mode::Study, Some(_)) if state.stopped => Phase::Statements,
             (Mode::Study, Some(_)) => Phase::Correct,
         };
         if latest.weights.len() != world.feature_names().len() {
@@ -294,13 +401,6 @@ impl Session {
                 world.feature_names().len()
             )));
         }
-        let norm_named = |name: &str, beta: f64| -> Result<NamedNorm> {
-            Ok(NamedNorm {
-                name: name.to_string(),
-                norm: name.parse().map_err(|e| corrupt(format!("{e}")))?,
-                beta,
-            })
-        };
         let learner = SessionLearner::replay(
             &protocol,
             &blocks[block].norm,
@@ -335,6 +435,7 @@ impl Session {
             } else {
                 None
             },
+            query: pending,
         })
     }
 
@@ -356,6 +457,7 @@ fn phase_name(phase: Phase) -> &'static str {
         Phase::Goal => "goal",
         Phase::Correct => "correct",
         Phase::Rate => "rate",
+        Phase::Ask => "ask",
         Phase::Statements => "statements",
         Phase::Done => "done",
     }

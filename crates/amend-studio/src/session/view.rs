@@ -38,6 +38,31 @@ pub struct WeightsView {
     pub sd: Option<Vec<f64>>,
 }
 
+/// The adaptive interpretation's belief over norms, as bars (exploration only: a study
+/// participant never sees a norm's name).
+#[derive(Debug, Clone, Serialize)]
+pub struct BeliefView {
+    /// The candidate norms.
+    pub candidates: Vec<String>,
+    /// P(norm | corrections, answers), in the same order.
+    pub probabilities: Vec<f64>,
+    /// The most probable candidate.
+    pub mode: String,
+}
+
+/// "Which one did you mean?": two interpretations of the last correction.
+#[derive(Debug, Clone, Serialize)]
+pub struct QueryView {
+    /// The correction's number in the part (1-based).
+    pub correction: usize,
+    /// The corrected waypoint.
+    pub waypoint: usize,
+    /// The two interpretations, in the order shown (answer 0 or 1).
+    pub options: [PathView; 2],
+    /// The norm of each (exploration only).
+    pub norms: Option<[String; 2]>,
+}
+
 /// The current part of a study.
 #[derive(Debug, Clone, Serialize)]
 pub struct BlockView {
@@ -100,6 +125,11 @@ pub struct SessionView {
     pub corrected: Option<PathView>,
     /// The weights, when shown.
     pub weights: Option<WeightsView>,
+    /// The adaptive interpretation's belief (exploration only, when the last correction was
+    /// under an adaptive norm).
+    pub belief: Option<BeliefView>,
+    /// The question waiting for an answer (phase `ask`).
+    pub query: Option<QueryView>,
     /// The norms to choose from (exploration only).
     pub norms: Option<Vec<String>>,
     /// The plan's cost by the taught weights (exploration only).
@@ -169,6 +199,29 @@ impl Session {
             goal: self.world.goal().map(|g| self.path(g)).transpose()?,
             corrected: self.corrected.as_ref().map(|c| self.path(c)).transpose()?,
             weights,
+            belief: self
+                .learner
+                .interpreter
+                .belief()
+                .filter(|_| exploring)
+                .map(|b| BeliefView {
+                    candidates: b.candidates().iter().map(|c| c.to_string()).collect(),
+                    probabilities: b.probabilities(),
+                    mode: b.mode().to_string(),
+                }),
+            query: self
+                .query
+                .as_ref()
+                .filter(|_| self.phase == Phase::Ask)
+                .map(|q| -> Result<QueryView> {
+                    Ok(QueryView {
+                        correction: q.iteration + 1,
+                        waypoint: q.waypoint,
+                        options: [self.path(&q.corrected[0])?, self.path(&q.corrected[1])?],
+                        norms: exploring.then(|| q.norms.clone()),
+                    })
+                })
+                .transpose()?,
             norms: exploring.then(|| {
                 self.protocol
                     .explore_norms
