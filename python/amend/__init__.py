@@ -2,7 +2,7 @@
 
 Zhang and Dragan, "Learning from Extrapolated Corrections" (ICRA 2019), from Python with
 NumPy arrays in and out. Every name is documented in the stubs (``__init__.pyi``); the
-computation is the Rust workspace's (crates/amend-core, -robot, -plan, -learn).
+computation is the Rust workspace's (crates/amend-core, -robot, -plan, -learn, -sim).
 """
 
 from amend._amend import (
@@ -20,6 +20,7 @@ from amend._amend import (
     extrapolate_many,
     plan,
     propagation,
+    run_experiment,
     step,
 )
 from amend import learners
@@ -40,5 +41,6 @@ __all__ = [
     "learners",
     "plan",
     "propagation",
+    "run_experiment",
     "step",
 ]

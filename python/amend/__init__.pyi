@@ -11,7 +11,20 @@ float32 arrays convert to float64, non-contiguous views are read as they are; Na
 lists and wrong shapes raise :class:`AmendError`.
 """
 
-from typing import Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
+import os
+from typing import (
+    Dict,
+    Iterable,
+    List,
+    Literal,
+    Mapping,
+    Optional,
+    Sequence,
+    Tuple,
+    TypedDict,
+    Union,
+    overload,
+)
 
 import numpy as np
 import numpy.typing as npt
@@ -25,6 +38,28 @@ Array = npt.NDArray[np.float64]
 NormLike = Union["Norm", str]
 #: Corrections: ``{index: q}`` or a sequence of ``(index, q)`` pairs, q one value per joint.
 Corrections = Union[Mapping[int, ArrayLike], Sequence[Tuple[int, ArrayLike]]]
+#: A planner method, by the name ``amend plan --method`` takes.
+Method = Literal["penalty-gauss-newton", "trust-region-qp"]
+
+class Geometry(TypedDict):
+    """A correction's geometry in the norm (typing only: a plain dict at run time)."""
+
+    deformation: float
+    """D = sum_j ||xibar_j - xi_j||_A^2, the squared size of the correction."""
+    scales: Array
+    """s_k, each learned feature's dual gradient norm at xi."""
+
+class Observed(TypedDict, total=False):
+    """What a learner observed of one correction, enough to replay it (typing only: a plain
+    dict at run time, with the keys ``amend step`` prints in its history: phi and
+    phi_corrected always, the others only for the learners that read them)."""
+
+    phi: Array
+    """phi(xi)."""
+    phi_corrected: Array
+    """phi(xibar)."""
+    geometry: Geometry
+    """The correction's geometry, for the learners that read it (confidence, one-feature)."""
 
 __version__: str
 #: The via-point seeds ``plan`` tries besides the straight line by default (as ``amend plan``).
@@ -201,12 +236,18 @@ def plan(
     duration: Optional[float] = None,
     smoothness: float = 1.0,
     margin: float = 0.02,
+    method: Method = "penalty-gauss-newton",
 ) -> Plan:
     """Plans from the scene's start to its goal minimising lambda * efficiency + w . phi, as
     ``amend plan`` does: from ``init`` (default: the straight line of ``waypoints``) and
     ``restarts`` via-point seeds (default DEFAULT_RESTARTS), keeping the best. ``weights``:
     name -> w (unnamed features 0) or one number per feature. ``duration`` (seconds) adds the
-    joints' velocity limits; ``margin`` (m) is the clearance from solid boxes. Releases the GIL.
+    joints' velocity limits; ``margin`` (m) is the clearance from solid boxes. ``method`` is
+    the solver, as ``amend plan --method``: ``"penalty-gauss-newton"`` (the default: a
+    quadratic penalty, Levenberg-Marquardt on band systems) or ``"trust-region-qp"`` (TrajOpt's
+    sequential convex optimisation, QP subproblems solved by Clarabel); another name raises
+    AmendError naming the choices. The scene keeps the planning task it builds for these
+    settings (its collision model and features), so repeated calls only solve. Releases the GIL.
     """
 
 class Task:
@@ -219,9 +260,14 @@ class Task:
         features: Optional[Sequence[str]] = None,
         waypoints: int = 21,
         restarts: int = ...,
+        method: Method = "penalty-gauss-newton",
     ) -> None:
         """Learning ``features`` (default: the scene's [preferences], else every feature but
-        efficiency), with plans of ``waypoints`` waypoints."""
+        efficiency), with plans of ``waypoints`` waypoints by the planner ``method`` (as in
+        :func:`plan`)."""
+    @property
+    def method(self) -> str:
+        """The planner method of ``plan`` and :func:`step`."""
     @property
     def feature_names(self) -> List[str]:
         """The learned features, in order."""
@@ -235,9 +281,12 @@ class Task:
         """The learned features phi(xi)."""
     def initial(self) -> Array:
         """The straight line from start to goal: the paper's initial trajectory."""
-    def plan(self, weights: ArrayLike, warm: Optional[ArrayLike] = None) -> Plan:
+    def plan(
+        self, weights: ArrayLike, warm: Optional[ArrayLike] = None, method: Optional[Method] = None
+    ) -> Plan:
         """Plans with learned weights (one per learned feature) from the straight line and,
-        if given, ``warm``, keeping the better. Releases the GIL."""
+        if given, ``warm``, keeping the better; by ``method`` for this call if given (else the
+        task's). Releases the GIL."""
 
 class Learner:
     """A rule that turns corrections into weights (see :mod:`amend.learners`)."""
@@ -268,6 +317,12 @@ class Learner:
         confidence, the deformation ||xibar - xi||_A^2 and the features' scales). Returns
         {"change": array, "confidence": float | None, "feature": int | None}; a refused
         observation changes nothing."""
+    def replay(self, history: Iterable[Union[Observed, Mapping[str, object], Step]]) -> List[Dict[str, object]]:
+        """Observes every entry of ``history`` in order, each a ``Step.observed`` dict (or the
+        same dict with lists, as ``amend step`` prints its history) or an :class:`Step`, by the
+        rule :func:`step` applies: replaying the observations of earlier steps into a fresh
+        learner rebuilds their learner to the last bit. Returns the updates. All or nothing: a
+        refused entry (named ``history[k]``) leaves the learner as it was."""
     def copy(self) -> Learner:
         """An independent copy with the same state."""
 
@@ -294,6 +349,11 @@ class Step:
     """The learned features' names."""
     norm: str
     """The norm's name."""
+    @property
+    def observed(self) -> Observed:
+        """What the learner observed, for :meth:`Learner.replay`: a new dict each time, with
+        the keys of ``amend step``'s history (phi, phi_corrected; geometry and the like only
+        for the learners that read them), arrays for lists of numbers."""
 
 def step(
     task: Union[Task, Scene],
@@ -307,3 +367,27 @@ def step(
     ``norm``; ``learner`` observes phi(xi) and phi(xibar) and is updated in place; the task
     replans warm-started. A Scene stands for ``Task(scene)`` with the plan's waypoints.
     Releases the GIL."""
+
+def run_experiment(
+    config: Union[str, "os.PathLike[str]", Mapping[str, object]],
+    *,
+    seed: Optional[int] = None,
+    threads: Optional[int] = None,
+) -> Dict[str, np.ndarray]:
+    """Runs the simulation study of an experiment config as ``amend sim`` does (tunes beta on
+    the tuning environments, then every environment x norm x learner x user run), in memory,
+    and returns its results as columns: one per column of ``amend sim``'s results.csv, same
+    names, same order, same values (docs/SIMULATION.md says what each means), ready for
+    ``pandas.DataFrame(columns)``. No file is written and no figure drawn.
+
+    ``config``: a built-in profile name (``"quick"``, ``"paper"``, ``"learners"``, ...), a TOML
+    file's path (str or ``pathlib.Path``), TOML text (a string with a ``=`` or a newline that
+    is not a file's name) or a dict of the same fields (nested dicts for ``[tuning]``,
+    ``[planner]``, ``[study]``), as in experiments/*.toml. ``seed`` replaces the config's seed; ``threads`` runs on a pool of
+    that many threads (default: all cores). The answer does not depend on ``threads``.
+
+    Columns: float64 arrays for numbers (NaN where the CSV cell is empty, as pandas reads it:
+    ``corrected_index`` at iteration 0, ``confidence`` for learners other than confidence),
+    int64 for counts, bool for ``plan_success``, and object arrays of str for text (None where
+    empty). Releases the GIL; the study runs to its end once started.
+    """

@@ -2,14 +2,15 @@
 
 ``Gradient`` is the paper's update w <- w - beta (phi(xibar) - phi(xi)); ``Kalman`` (Losey and
 O'Malley 2018), ``OneFeature`` (Bajcsy et al. 2018) and ``Confidence`` (Bobu et al. 2018) are
-the prior art's (docs/LEARNERS.md). ``make(name, beta)`` builds one by its stable name.
+the prior art's (docs/LEARNERS.md). ``make(name, beta)`` builds one by its stable name; ``replay(name, beta, history)`` rebuilds
+one from the observations of earlier steps (``Step.observed``).
 """
 
 from typing import Optional
 
 from amend._amend import Learner
 
-__all__ = ["Learner", "Gradient", "Kalman", "OneFeature", "Confidence", "make"]
+__all__ = ["Learner", "Gradient", "Kalman", "OneFeature", "Confidence", "make", "replay"]
 
 
 class Gradient(Learner):
@@ -43,3 +44,12 @@ class Confidence(Learner):
 def make(name: str, beta: float, weights=None) -> Learner:
     """A learner by its stable name: gradient, kalman[:DRIFT], one-feature, confidence[:TAU]."""
     return Learner(name, beta, weights)
+
+
+def replay(name: str, beta: float, history, weights=None) -> Learner:
+    """A fresh learner (by name, from w_0 = ``weights`` or zeros) that has observed ``history``
+    (``Step.observed`` dicts or ``amend.Step`` objects, oldest first): the learner the steps
+    left, to the last bit."""
+    learner = make(name, beta, weights)
+    learner.replay(history)
+    return learner

@@ -1,10 +1,11 @@
 """The four learners of the literature (docs/LEARNERS.md), as classes over amend.Learner."""
 
-from typing import Optional
+from typing import Iterable, Mapping, Optional, Union
 
 import numpy.typing as npt
 
 from amend import Learner as Learner
+from amend import Observed, Step
 
 class Gradient(Learner):
     """The paper's update: w <- w - beta (phi(xibar) - phi(xi))."""
@@ -34,3 +35,13 @@ class Confidence(Learner):
 
 def make(name: str, beta: float, weights: Optional[npt.ArrayLike] = None) -> Learner:
     """A learner by its stable name: gradient, kalman[:DRIFT], one-feature, confidence[:TAU]."""
+
+def replay(
+    name: str,
+    beta: float,
+    history: Iterable[Union[Observed, Mapping[str, object], Step]],
+    weights: Optional[npt.ArrayLike] = None,
+) -> Learner:
+    """A fresh learner (by name, from w_0 = ``weights`` or zeros) that has observed
+    ``history`` (``Step.observed`` dicts or :class:`amend.Step`, oldest first): bit for bit the
+    learner the steps left."""

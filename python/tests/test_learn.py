@@ -98,3 +98,72 @@ def test_step_refusals(scene, study_plan):
         amend.step(task, study_plan, {10: study_plan.trajectory[10]}, "velocity", learners.Gradient(1.0, weights=[0.0]))
     with pytest.raises(amend.AmendError, match="amend.Task or an amend.Scene"):
         amend.step("study-wide", None, {10: [0.0] * 7}, "velocity", learners.Gradient(1.0))
+
+
+def plain(value):
+    """A history entry with lists for arrays, as JSON would give it."""
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    return value.tolist() if isinstance(value, np.ndarray) else value
+
+
+@pytest.mark.parametrize("make", [lambda: learners.Kalman(10.0), lambda: learners.Confidence(100.0)])
+def test_replaying_the_history_rebuilds_the_learner_bit_for_bit(scene, make):
+    task = amend.Task(scene)
+    learner = make()
+    plan = task.plan(np.zeros(3))
+    steps = []
+    for k, t in enumerate([6, 10, 14]):
+        q = plan.trajectory[t] + np.array([0.0, -0.2, 0.0, 0.15 * (k + 1), 0.0, 0.0, 0.0])
+        steps.append(amend.step(task, plan, {t: q}, "velocity", learner))
+        plan = steps[-1].plan
+    history = [s.observed for s in steps]
+    assert {"phi", "phi_corrected"} <= set(history[0])
+    np.testing.assert_array_equal(history[0]["phi"], steps[0].phi)
+    if learner.name.startswith("confidence"):
+        assert history[0]["geometry"]["deformation"] > 0 and history[0]["geometry"]["scales"].shape == (3,)
+    else:
+        assert history[0].get("geometry") is None
+    fresh = make()
+    updates = fresh.replay(history)
+    np.testing.assert_array_equal(fresh.weights, learner.weights)
+    np.testing.assert_array_equal(fresh.weights, steps[-1].weights)
+    for u, s in zip(updates, steps):
+        np.testing.assert_array_equal(u["change"], s.update["change"])
+        assert u["confidence"] == s.update["confidence"]
+    if learner.covariance is not None:
+        np.testing.assert_array_equal(fresh.covariance, learner.covariance)
+    # The same from Step objects, as lists, and by name.
+    again = learners.replay(learner.name, learner.beta, steps)
+    np.testing.assert_array_equal(again.weights, learner.weights)
+    as_lists = [plain(h) for h in history]
+    assert isinstance(as_lists[0]["phi"], list)
+    np.testing.assert_array_equal(learners.replay(learner.name, learner.beta, as_lists).weights, learner.weights)
+
+
+def test_replaying_the_command_lines_history(run_amend):
+    request = '{"corrections":[{"index":10,"q":[4.3,2.6,0.0,2.0,-1.6,2.6,0.0]}]}'
+    first = run_amend(
+        "step", "--scene", "study-wide", "--norm", "velocity", "--learner", "confidence", "--beta", "100", stdin=request
+    )
+    learner = learners.Confidence(100.0)
+    learner.replay(first["history"])  # the JSON as printed: lists, geometry included
+    np.testing.assert_array_equal(learner.weights, first["weights"])
+
+
+def test_replay_refusals():
+    learner = learners.Gradient(1.0, weights=[0.5, 0.5])
+    good = {"phi": [1.0, 0.0], "phi_corrected": [0.0, 0.0]}
+    with pytest.raises(amend.AmendError, match=r"history\[1\]: unknown field `phy`, expected"):
+        learner.replay([good, {"phy": [1.0, 0.0], "phi_corrected": [0.0, 0.0]}])
+    with pytest.raises(amend.AmendError, match=r"history\[1\]: phi has 3 features, the learner 2"):
+        learner.replay([good, {"phi": [1.0, 0.0, 0.0], "phi_corrected": [0.0, 0.0, 0.0]}])
+    with pytest.raises(amend.AmendError, match=r"history\[0\]\.phi\[1\] is NaN, expected a finite number"):
+        learner.replay([{"phi": [1.0, np.nan], "phi_corrected": [0.0, 0.0]}])
+    with pytest.raises(amend.AmendError, match=r"history\[0\]: missing field `phi_corrected`"):
+        learner.replay([{"phi": [1.0, 0.0]}])
+    with pytest.raises(amend.AmendError, match="history must be a list"):
+        learner.replay(good)
+    np.testing.assert_array_equal(learner.weights, [0.5, 0.5])  # all or nothing
+    with pytest.raises(amend.AmendError, match=r"history\[0\].*(deformation|geometry)"):
+        learners.Confidence(1.0, weights=[0.0, 0.0]).replay([good])

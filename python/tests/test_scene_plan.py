@@ -81,3 +81,56 @@ def test_plan_refusals(scene):
         amend.Scene.builtin("study_wid")
     with pytest.raises(amend.AmendError):
         amend.Scene.load("/nonexistent.toml")
+
+
+# Both planner methods reach the study task's optimum: the same cost to 1e-3 relative, and
+# trajectories within 0.05 rad of each other at every waypoint and joint.
+METHOD_COST_RTOL = 1e-3
+METHOD_TRAJECTORY_ATOL = 0.05
+
+
+@pytest.mark.parametrize("method", ["penalty-gauss-newton", "trust-region-qp"])
+def test_every_planner_method_reaches_the_same_optimum(scene, study_plan, method):
+    p = amend.plan(scene, STUDY_WEIGHTS, method=method)
+    assert p.status == "converged"
+    assert p.cost == pytest.approx(study_plan.cost, rel=METHOD_COST_RTOL)
+    np.testing.assert_allclose(p.trajectory, study_plan.trajectory, atol=METHOD_TRAJECTORY_ATOL)
+    task = amend.Task(scene, method=method)
+    assert task.method == method
+    w = task.truth
+    own = task.plan(w)
+    other = amend.Task(scene).plan(w, method=method)  # the default task, this method for one call
+    np.testing.assert_array_equal(own.trajectory, other.trajectory)
+    assert own.cost == pytest.approx(amend.Task(scene).plan(w).cost, rel=METHOD_COST_RTOL)
+
+
+def test_the_default_method_is_the_command_lines(scene, study_plan, run_amend):
+    weights = ",".join(f"{k}={v}" for k, v in STUDY_WEIGHTS.items())
+    cli = run_amend("plan", "--scene", "study-wide", "--weights", weights, "--method", "trust-region-qp", "--json")
+    qp = amend.plan(scene, STUDY_WEIGHTS, method="trust-region-qp")
+    np.testing.assert_allclose(qp.trajectory, cli["trajectory"]["waypoints"], atol=1e-12)
+    assert amend.plan(scene, STUDY_WEIGHTS, method="penalty-gauss-newton").cost == study_plan.cost
+
+
+@pytest.mark.parametrize("bad", ["qp", "trust_region_qp", "", "Penalty-Gauss-Newton"])
+def test_a_bad_method_names_the_value_and_the_choices(scene, bad):
+    choices = "expected one of: penalty-gauss-newton, trust-region-qp"
+    with pytest.raises(amend.AmendError, match=f"method '{bad}' is not a planner method, {choices}"):
+        amend.plan(scene, STUDY_WEIGHTS, method=bad)
+    with pytest.raises(amend.AmendError, match=choices):
+        amend.Task(scene, method=bad)
+    with pytest.raises(amend.AmendError, match=choices):
+        amend.Task(scene).plan(np.zeros(3), method=bad)
+
+
+def test_repeated_plans_reuse_the_scenes_task(scene, study_plan):
+    # The task built for these settings is kept in the scene: the same answer every time, and
+    # other settings (here lambda) get theirs.
+    for _ in range(3):
+        again = amend.plan(scene, STUDY_WEIGHTS)
+        np.testing.assert_array_equal(again.trajectory, study_plan.trajectory)
+    smoother = amend.plan(scene, STUDY_WEIGHTS, smoothness=3.0)
+    assert smoother.status == "converged" and smoother.smoothness != study_plan.smoothness
+    with pytest.raises(amend.AmendError, match="margin is -1"):
+        amend.plan(scene, STUDY_WEIGHTS, margin=-1.0)
+    np.testing.assert_array_equal(amend.plan(scene, STUDY_WEIGHTS).trajectory, study_plan.trajectory)

@@ -6,8 +6,10 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use crate::convert::{AmendError, guarded, trajectory, trajectory_array, vector, vector_array};
-use crate::norm::norm_arg;
+use crate::convert::{
+    AmendError, guarded, trajectory, trajectory_array, vector_array, vector_named,
+};
+use crate::norm::{norm_arg, norm_ref};
 
 /// Above this many values of xi times corrections, extrapolation releases the GIL (below, the
 /// release costs more than it lets other threads gain).
@@ -26,7 +28,7 @@ pub fn corrections(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Correction>> {
                 index.repr().map_or_else(|_| "?".into(), |r| r.to_string())
             ))
         })?;
-        let q = vector(q, &format!("the correction of waypoint {index}"))?;
+        let q = vector_named(q, || format!("the correction of waypoint {index}"))?;
         Ok(Correction::new(index, q))
     };
     if let Ok(dict) = obj.cast::<PyDict>() {
@@ -67,12 +69,16 @@ pub fn extrapolate<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let xi = trajectory(xi, "xi")?;
     let c = self::corrections(corrections)?;
-    let norm = norm.map_or_else(|| Ok(Norm::velocity()), norm_arg)?;
+    let norm = match norm {
+        Some(n) => norm_ref(n)?,
+        None => std::borrow::Cow::Owned(Norm::velocity()),
+    };
+    let norm: &Norm = &norm;
     let goal = goal(free_goal);
     let xibar = if xi.as_flat().len() * c.len() > DETACH_ABOVE {
-        py.detach(|| run(&xi, &c, &norm, goal))?
+        py.detach(|| run(&xi, &c, norm, goal))?
     } else {
-        run(&xi, &c, &norm, goal)?
+        run(&xi, &c, norm, goal)?
     };
     Ok(trajectory_array(py, &xibar))
 }

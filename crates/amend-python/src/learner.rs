@@ -2,11 +2,13 @@
 //! `amend.learners.Gradient`, `Kalman`, `OneFeature`, `Confidence` are in Python).
 
 use amend_core::{Learner, LearnerSpec, Observation, Update};
+use amend_learn::Observed;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList, PyString};
 
 use crate::convert::{AmendError, amend_err, flat_array, guarded, vector, vector_array};
+use crate::pyjson::to_json;
 
 /// A rule that turns corrections into weights.
 ///
@@ -40,6 +42,25 @@ impl PyLearner {
         }
         Ok(learner)
     }
+}
+
+/// One entry of a history: an `amend.Step`, or a dict as `Step.observed` (or `amend step`'s
+/// printed history, parsed) has it, read by `amend_learn::Observed`'s own serde rules (so its
+/// field names are the library's); `at` names it.
+fn observed_of(obj: &Bound<'_, PyAny>, at: &str) -> PyResult<Observed> {
+    if let Ok(step) = obj.cast::<crate::step::PyStep>() {
+        return Ok(step.get().observed.clone());
+    }
+    if !obj.is_instance_of::<PyDict>() {
+        return Err(AmendError::new_err(format!(
+            "{at} must be a dict (as Step.observed) or an amend.Step, not a {}",
+            obj.get_type()
+                .name()
+                .map_or_else(|_| "?".into(), |n| n.to_string())
+        )));
+    }
+    let value = to_json(obj, at)?;
+    serde_json::from_value(value).map_err(|e| AmendError::new_err(format!("{at}: {e}")))
 }
 
 /// What one update did, as a dict: change (array), confidence (float or None), feature (int
@@ -132,6 +153,62 @@ impl PyLearner {
             learner.observe(&observation)
         })?;
         update_dict(py, &update)
+    }
+
+    /// Observes every entry of `history` in order (each an `amend.Step` or its `observed`
+    /// dict), through the same rule as `amend.step`; returns the updates. All or nothing: if
+    /// one entry is refused, the learner is left as it was and the error names the entry.
+    fn replay<'py>(
+        &mut self,
+        py: Python<'py>,
+        history: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyList>> {
+        if history.is_instance_of::<PyDict>() || history.is_instance_of::<PyString>() {
+            return Err(AmendError::new_err(
+                "history must be a list of observations (Step.observed dicts or amend.Step)",
+            ));
+        }
+        let mut observed = Vec::new();
+        let items = history.try_iter().map_err(|_| {
+            AmendError::new_err(
+                "history must be a list of observations (Step.observed dicts or amend.Step)",
+            )
+        })?;
+        for (k, item) in items.enumerate() {
+            observed.push(observed_of(&item?, &format!("history[{k}]"))?);
+        }
+        let mut learner = match (&self.inner, observed.first()) {
+            (Some(l), _) => l.clone_box(),
+            (None, Some(first)) => {
+                let zero = vec![0.0; first.phi.len()];
+                self.spec
+                    .build(zero.len(), self.beta, &zero)
+                    .map_err(amend_err)?
+            }
+            (None, None) => return Ok(PyList::empty(py)),
+        };
+        let updates = guarded(|| {
+            let mut updates = Vec::with_capacity(observed.len());
+            for (k, o) in observed.iter().enumerate() {
+                if o.phi.len() != learner.feature_count() {
+                    return Err(format!(
+                        "history[{k}]: phi has {} features, the learner {}",
+                        o.phi.len(),
+                        learner.feature_count()
+                    ));
+                }
+                let update = amend_learn::learn(learner.as_mut(), o)
+                    .map_err(|e| format!("history[{k}]: {e}"))?;
+                updates.push(update);
+            }
+            Ok(updates)
+        })?;
+        self.inner = Some(learner);
+        let out = PyList::empty(py);
+        for u in &updates {
+            out.append(update_dict(py, u)?)?;
+        }
+        Ok(out)
     }
 
     /// An independent copy of this learner with its state.

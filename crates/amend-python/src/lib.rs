@@ -14,18 +14,22 @@
 //! panic (a bug) into an `AmendError` saying so.
 //!
 //! # Threads
-//! Planning, inverse kinematics, a learning step and extrapolation of large inputs release
-//! the GIL ([`pyo3::Python::detach`]), so several Python threads run them in parallel.
+//! Planning, inverse kinematics, a learning step, an experiment and extrapolation of large
+//! inputs release the GIL ([`pyo3::Python::detach`]), so several Python threads run them in
+//! parallel.
 
 #![warn(missing_docs)]
 
+mod columns;
 mod convert;
 mod extrapolate;
 mod learner;
 mod norm;
 mod plan;
+mod pyjson;
 mod robot;
 mod scene;
+mod sim;
 mod step;
 
 use pyo3::prelude::*;
@@ -50,5 +54,6 @@ fn _amend(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<learner::PyLearner>()?;
     m.add_class::<step::PyStep>()?;
     m.add_function(wrap_pyfunction!(step::step, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::run_experiment, m)?)?;
     Ok(())
 }

@@ -1,5 +1,8 @@
 //! `amend.Norm`, and norms given as strings.
 
+use std::borrow::Cow;
+use std::sync::Mutex;
+
 use amend_core::{CustomKernel, CustomMetric, Norm};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
@@ -112,17 +115,53 @@ fn parse(name: &str) -> PyResult<Norm> {
     name.parse().map_err(amend_err)
 }
 
-/// A norm argument: an `amend.Norm` or its name.
-pub fn norm_arg(obj: &Bound<'_, PyAny>) -> PyResult<Norm> {
+/// Norm names parsed lately, by the Python string object that named them (most recent
+/// last). A name written in Python code is one interned object, so a loop that passes
+/// `"velocity"` finds it here by pointer and skips reading the string (which under the
+/// stable ABI copies it into a new bytes object) and parsing it.
+static PARSED: Mutex<Vec<(Py<PyString>, Norm)>> = Mutex::new(Vec::new());
+
+/// How many names [`PARSED`] keeps.
+const PARSED_NAMES: usize = 16;
+
+/// A norm by its Python name, through [`PARSED`].
+fn parse_name(text: &Bound<'_, PyString>) -> PyResult<Norm> {
+    // The GIL is held: the lock is never contended, and the objects compared stay alive.
+    let mut parsed = PARSED.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, norm)) = parsed.iter().find(|(s, _)| s.as_ptr() == text.as_ptr()) {
+        return Ok(norm.clone());
+    }
+    let norm = parse(&text.to_cow()?)?;
+    if parsed.len() == PARSED_NAMES {
+        parsed.remove(0);
+    }
+    parsed.push((text.clone().unbind(), norm.clone()));
+    Ok(norm)
+}
+
+/// A norm argument: an `amend.Norm` (borrowed, not copied) or its name.
+pub fn norm_ref<'a>(obj: &'a Bound<'_, PyAny>) -> PyResult<Cow<'a, Norm>> {
     if let Ok(norm) = obj.cast::<PyNorm>() {
-        return Ok(norm.get().inner.clone());
+        return Ok(Cow::Borrowed(&norm.get().inner));
     }
     if let Ok(text) = obj.cast::<PyString>() {
-        return parse(&text.to_cow()?);
+        return parse_name(text).map(Cow::Owned);
     }
-    Err(AmendError::new_err(format!(
+    Err(not_a_norm(obj))
+}
+
+/// A norm argument: an `amend.Norm` or its name.
+pub fn norm_arg(obj: &Bound<'_, PyAny>) -> PyResult<Norm> {
+    norm_ref(obj).map(Cow::into_owned)
+}
+
+fn not_a_norm(obj: &Bound<'_, PyAny>) -> PyErr {
+    let kind = obj
+        .get_type()
+        .name()
+        .map_or_else(|_| "?".to_string(), |n| n.to_string());
+    AmendError::new_err(format!(
         "norm must be an amend.Norm or a name (euclidean, velocity, acceleration, jerk, \
-         rbf:SIGMA), not {}",
-        obj.get_type().name()?
-    )))
+         rbf:SIGMA), not {kind}"
+    ))
 }

@@ -1,10 +1,10 @@
 //! `amend.plan`, its result `amend.Plan`, and `amend.Task` (a scene learning some features).
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use amend_core::Trajectory;
 use amend_learn::{SceneTask, Task};
-use amend_plan::{RobotTask, Solution, TaskSettings, plan_multistart, via_point_seeds};
+use amend_plan::{Method, Solution, TaskSettings, plan_multistart, via_point_seeds};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -14,6 +14,35 @@ use crate::scene::PyScene;
 
 /// How far the via-point seeds reach, radians per joint (as `amend plan`).
 const SEED_AMPLITUDE: f64 = 0.6;
+
+/// Every planner method, by the name `amend plan --method` takes.
+const METHODS: [(Method, &str); 2] = [
+    (Method::PenaltyGaussNewton, "penalty-gauss-newton"),
+    (Method::TrustRegionQp, "trust-region-qp"),
+];
+
+/// The name of `method` (an exhaustive match: a new method fails to compile until named).
+fn method_name(method: Method) -> &'static str {
+    match method {
+        Method::PenaltyGaussNewton => METHODS[0].1,
+        Method::TrustRegionQp => METHODS[1].1,
+    }
+}
+
+/// A planner method by name, as `amend plan --method` parses it.
+pub(crate) fn method_arg(name: &str) -> PyResult<Method> {
+    if let Some((m, _)) = METHODS.iter().find(|(_, n)| *n == name) {
+        return Ok(*m);
+    }
+    let names: Vec<&str> = METHODS.iter().map(|(_, n)| *n).collect();
+    let hint = amend_core::closest(&name.trim().to_ascii_lowercase().replace('_', "-"), &names)
+        .map(|n| format!(" (did you mean '{n}'?)"))
+        .unwrap_or_default();
+    Err(AmendError::new_err(format!(
+        "method '{name}' is not a planner method, expected one of: {}{hint}",
+        names.join(", ")
+    )))
+}
 
 /// A plan: the trajectory and how the solve ended.
 #[pyclass(module = "amend._amend", name = "Plan", frozen)]
@@ -119,7 +148,7 @@ fn weights(features: &amend_robot::FeatureSet, obj: &Bound<'_, PyAny>) -> PyResu
 
 /// A plan for `weights` in `scene` (start and goal from the scene), as `amend plan` makes it.
 #[pyfunction]
-#[pyo3(signature = (scene, weights, waypoints = 21, init = None, restarts = amend_plan::DEFAULT_RESTARTS, duration = None, smoothness = 1.0, margin = 0.02))]
+#[pyo3(signature = (scene, weights, waypoints = 21, init = None, restarts = amend_plan::DEFAULT_RESTARTS, duration = None, smoothness = 1.0, margin = 0.02, method = "penalty-gauss-newton"))]
 #[allow(clippy::too_many_arguments)]
 pub fn plan(
     py: Python<'_>,
@@ -131,7 +160,9 @@ pub fn plan(
     duration: Option<f64>,
     smoothness: f64,
     margin: f64,
+    method: &str,
 ) -> PyResult<PyPlan> {
+    let method = method_arg(method)?;
     let w = self::weights(&scene.features, weights)?;
     let init = init
         .map(|xi| scene.check_trajectory(xi, "init"))
@@ -141,17 +172,16 @@ pub fn plan(
             "waypoints is {waypoints}, expected at least 3"
         )));
     }
-    let settings = TaskSettings {
+    let mut settings = TaskSettings {
         smoothness,
         margin,
         duration,
         ..TaskSettings::default()
     };
-    let robot = Arc::clone(&scene.robot);
-    let scene_value = scene.scene.clone();
+    settings.planner.method = method;
     let solution = py.detach(|| {
         guarded(|| -> Result<Solution, String> {
-            let task = RobotTask::new(robot, scene_value, settings).map_err(|e| e.to_string())?;
+            let task = scene.robot_task(settings)?;
             let problem = task.problem(&w).map_err(|e| e.to_string())?;
             let first = match init {
                 Some(xi) => xi,
@@ -178,15 +208,19 @@ pub struct PyTask {
     pub(crate) task: Arc<SceneTask>,
     pub(crate) truth: Option<Vec<f64>>,
     pub(crate) robot: Arc<amend_robot::Robot>,
+    restarts: usize,
+    /// The same task under the other planner methods, built on first use by `plan(method=)`.
+    variants: Mutex<Vec<(Method, Arc<SceneTask>)>>,
 }
 
 impl PyTask {
-    /// The task of `scene` as `amend step` poses it.
+    /// The task of `scene` as `amend step` poses it, planned by `method`.
     pub(crate) fn build(
         scene: &PyScene,
         features: Option<Vec<String>>,
         waypoints: usize,
         restarts: usize,
+        method: Method,
     ) -> PyResult<Self> {
         if waypoints < 3 {
             return Err(AmendError::new_err(format!(
@@ -194,7 +228,8 @@ impl PyTask {
             )));
         }
         let robot = Arc::clone(&scene.robot);
-        let settings = TaskSettings::default();
+        let mut settings = TaskSettings::default();
+        settings.planner.method = method;
         let (task, truth) = match features {
             Some(names) => {
                 let names: Vec<&str> = names.iter().map(String::as_str).collect();
@@ -225,7 +260,41 @@ impl PyTask {
             task: Arc::new(task),
             truth,
             robot,
+            restarts,
+            variants: Mutex::new(Vec::new()),
         })
+    }
+
+    /// This task planned by `method`: itself, or the same task built with that method.
+    fn with_method(&self, method: Method) -> PyResult<Arc<SceneTask>> {
+        let own = self.task.robot_task().settings();
+        if own.planner.method == method {
+            return Ok(Arc::clone(&self.task));
+        }
+        let mut variants = self.variants.lock().expect("not poisoned");
+        if let Some((_, t)) = variants.iter().find(|(m, _)| *m == method) {
+            return Ok(Arc::clone(t));
+        }
+        let mut settings = own.clone();
+        settings.planner.method = method;
+        let names: Vec<&str> = self
+            .task
+            .feature_names()
+            .iter()
+            .map(String::as_str)
+            .collect();
+        let task = SceneTask::new(
+            Arc::clone(&self.robot),
+            self.task.robot_task().scene().clone(),
+            &names,
+            settings,
+            self.task.waypoints(),
+            self.restarts,
+        )
+        .map_err(amend_err)?;
+        let task = Arc::new(task);
+        variants.push((method, Arc::clone(&task)));
+        Ok(task)
     }
 
     /// A trajectory of this task's robot.
@@ -259,14 +328,22 @@ impl PyTask {
     /// The task in `scene` learning `features` (default: the scene's [preferences], or every
     /// feature but efficiency), with plans of `waypoints` waypoints.
     #[new]
-    #[pyo3(signature = (scene, features = None, waypoints = 21, restarts = amend_plan::DEFAULT_RESTARTS))]
+    #[pyo3(signature = (scene, features = None, waypoints = 21, restarts = amend_plan::DEFAULT_RESTARTS, method = "penalty-gauss-newton"))]
     fn new(
         scene: &PyScene,
         features: Option<Vec<String>>,
         waypoints: usize,
         restarts: usize,
+        method: &str,
     ) -> PyResult<Self> {
-        Self::build(scene, features, waypoints, restarts)
+        let method = method_arg(method)?;
+        Self::build(scene, features, waypoints, restarts, method)
+    }
+
+    /// The planner method of `plan` and `amend.step`: penalty-gauss-newton or trust-region-qp.
+    #[getter]
+    fn method(&self) -> &'static str {
+        method_name(self.task.robot_task().settings().planner.method)
     }
 
     /// The learned features' names, in order.
@@ -305,28 +382,33 @@ impl PyTask {
     }
 
     /// Plans with learned weights (one per learned feature), from the straight line and, if
-    /// given, also from `warm`, keeping the better.
-    #[pyo3(signature = (weights, warm = None))]
+    /// given, also from `warm`, keeping the better; by `method` if given, else the task's.
+    #[pyo3(signature = (weights, warm = None, method = None))]
     fn plan(
         &self,
         py: Python<'_>,
         weights: &Bound<'_, PyAny>,
         warm: Option<&Bound<'_, PyAny>>,
+        method: Option<&str>,
     ) -> PyResult<PyPlan> {
         let w = self.check_weights(weights)?;
         let warm = warm
             .map(|xi| self.check_trajectory(xi, "warm"))
             .transpose()?;
-        let task = &self.task;
+        let task = match method {
+            Some(name) => self.with_method(method_arg(name)?)?,
+            None => Arc::clone(&self.task),
+        };
         let solution = py.detach(|| guarded(|| Ok::<_, String>(task.plan(&w, warm.as_ref()))))?;
         PyPlan::new(py, solution)
     }
 
     fn __repr__(&self) -> String {
         format!(
-            "Task(features={:?}, waypoints={})",
+            "Task(features={:?}, waypoints={}, method='{}')",
             self.task.feature_names(),
-            self.task.waypoints()
+            self.task.waypoints(),
+            self.method()
         )
     }
 }

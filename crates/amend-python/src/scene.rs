@@ -1,7 +1,8 @@
 //! `amend.Scene`: a table, objects, a start and a goal, and the features of trajectories there.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
+use amend_plan::{RobotTask, TaskSettings};
 use amend_robot::{BUILTIN_SCENES, FeatureSet, Robot, Scene, builtin_scene};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -9,12 +10,18 @@ use pyo3::types::PyDict;
 use crate::convert::{AmendError, amend_err, flat_array, guarded, trajectory, vector_array};
 use crate::robot::PyRobot;
 
+/// Planning tasks a scene keeps built, one per task settings, the most recent last.
+const CACHED_TASKS: usize = 8;
+
 /// A scene for a robot, with its features.
 #[pyclass(module = "amend._amend", name = "Scene", frozen)]
 pub struct PyScene {
     pub(crate) robot: Arc<Robot>,
     pub(crate) scene: Scene,
     pub(crate) features: FeatureSet,
+    /// The planning tasks of recent `amend.plan` calls (building one, the collision model and
+    /// the features, costs more than half a plan of the study task), by their settings.
+    tasks: Mutex<Vec<(TaskSettings, Arc<RobotTask>)>>,
 }
 
 impl PyScene {
@@ -24,7 +31,41 @@ impl PyScene {
             robot,
             scene,
             features,
+            tasks: Mutex::new(Vec::new()),
         }
+    }
+
+    /// The planning task of this scene under `settings`, built once and kept (the last
+    /// `CACHED_TASKS` settings); refused settings are an error naming the bad value. Needs no
+    /// GIL; threads share the built tasks.
+    pub(crate) fn robot_task(&self, settings: TaskSettings) -> Result<Arc<RobotTask>, String> {
+        {
+            let mut tasks = self.tasks.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some(k) = tasks.iter().position(|(s, _)| *s == settings) {
+                let hit = tasks.remove(k);
+                let task = Arc::clone(&hit.1);
+                tasks.push(hit);
+                return Ok(task);
+            }
+        }
+        // Built outside the lock: other threads plan meanwhile (two may build the same task
+        // once; either copy is the same task).
+        let task = Arc::new(
+            RobotTask::new(
+                Arc::clone(&self.robot),
+                self.scene.clone(),
+                settings.clone(),
+            )
+            .map_err(|e| e.to_string())?,
+        );
+        let mut tasks = self.tasks.lock().unwrap_or_else(|e| e.into_inner());
+        if !tasks.iter().any(|(s, _)| *s == settings) {
+            if tasks.len() == CACHED_TASKS {
+                tasks.remove(0);
+            }
+            tasks.push((settings, Arc::clone(&task)));
+        }
+        Ok(task)
     }
 
     /// A trajectory of this scene's robot: (n, D) with every waypoint within the limits.

@@ -1,6 +1,6 @@
 //! `amend.step`: one iteration of the paper's Algorithm 1, through `amend_learn::step`.
 
-use amend_learn::Task;
+use amend_learn::{Observed, Task};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -10,6 +10,7 @@ use crate::extrapolate::corrections as corrections_of;
 use crate::learner::{PyLearner, update_dict};
 use crate::norm::norm_arg;
 use crate::plan::{PyPlan, PyTask};
+use crate::pyjson::from_json;
 use crate::scene::PyScene;
 
 /// What one step computed.
@@ -45,10 +46,28 @@ pub struct PyStep {
     /// The norm's name.
     #[pyo3(get)]
     norm: String,
+    /// What the learner observed, for replaying it (`Learner.replay`).
+    pub(crate) observed: Observed,
+}
+
+/// What a learner observed, as a dict with the fields `amend step` prints in its history
+/// (`amend_learn::Observed` through serde): phi and phi_corrected (arrays), and for the
+/// learners that read them the correction's geometry (deformation, scales) and whatever else
+/// the library records.
+pub fn observed_dict<'py>(py: Python<'py>, observed: &Observed) -> PyResult<Bound<'py, PyAny>> {
+    let value = serde_json::to_value(observed)
+        .map_err(|e| AmendError::new_err(format!("internal error: {e}")))?;
+    from_json(py, &value)
 }
 
 #[pymethods]
 impl PyStep {
+    /// What the learner observed: {"phi", "phi_corrected", ...} (a new dict each time).
+    #[getter]
+    fn observed<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        observed_dict(py, &self.observed)
+    }
+
     fn __repr__(&self, py: Python<'_>) -> String {
         let weights = self
             .weights
@@ -91,7 +110,13 @@ pub fn step<'py>(
             Some(p) => crate::convert::matrix(p, "plan")?.0,
             None => 21,
         };
-        let t = PyTask::build(scene.get(), None, waypoints, amend_plan::DEFAULT_RESTARTS)?;
+        let t = PyTask::build(
+            scene.get(),
+            None,
+            waypoints,
+            amend_plan::DEFAULT_RESTARTS,
+            amend_plan::Method::default(),
+        )?;
         built = Bound::new(py, t)?;
         built.get()
     } else {
@@ -121,6 +146,7 @@ pub fn step<'py>(
             amend_learn::step(scene_task, &plan, &c, &norm, boxed.as_mut())
         })
     })?;
+    let observed = outcome.observed();
     let covariance = outcome.covariance.as_ref().map(|rows| {
         let k = rows.len();
         let values = rows.iter().flatten().copied().collect();
@@ -137,5 +163,6 @@ pub fn step<'py>(
         plan: Py::new(py, PyPlan::new(py, outcome.plan)?)?,
         features: names,
         norm: norm.to_string(),
+        observed,
     })
 }
