@@ -116,6 +116,8 @@ impl Default for CompareOptions {
 }
 
 type CellKey = (String, String, usize, usize, usize, String, String);
+/// Run -> (sum of normalised costs over iterations >= 1, their count).
+type RunSums = BTreeMap<usize, (f64, usize)>;
 
 /// Every cell of `rows` compared (cells in which only one norm ran are left out).
 pub fn compare(
@@ -134,9 +136,7 @@ pub fn compare(
             options.confidence
         )));
     }
-    // cell -> norm -> run -> (sum of costs over iterations >= 1, count)
-    let mut scores: BTreeMap<CellKey, BTreeMap<String, BTreeMap<usize, (f64, usize)>>> =
-        BTreeMap::new();
+    let mut scores: BTreeMap<CellKey, BTreeMap<String, RunSums>> = BTreeMap::new();
     for r in rows.iter().filter(|r| r.iteration > 0) {
         let key = (
             r.experiment.clone(),

@@ -1,0 +1,231 @@
+//! Every parser of outside data, fed mutated copies of the repository's own valid files: no
+//! panic, and every refusal an error with a message (docs/RELIABILITY.md).
+//!
+//! A case is a seed file and one to eight mutations (proptest generates and shrinks them):
+//! a byte overwritten, a range deleted or duplicated, a token inserted from a dictionary of
+//! values that parsers get wrong (NaN, 1e999, 2^64, brackets, quotes, XML tags, NUL, a
+//! multi-byte character), or the text cut short. The mutated bytes are read as UTF-8 with
+//! invalid sequences replaced, as a file read by the programs would be refused earlier.
+//!
+//! CI runs 256 cases per target (proptest's default); `PROPTEST_CASES=N` runs more, e.g.
+//! `PROPTEST_CASES=200000 cargo test --release -p amend --test fuzz_parsers`.
+
+use std::io::Write;
+
+use amend_core::{
+    Correction, CustomKernel, CustomMetric, Goal, Interpretation, LearnerSpec, Norm, Trajectory,
+    extrapolate,
+};
+use amend_robot::{JACO2_BASE, JACO2_TIP, JACO2_URDF, Robot, Scene};
+use proptest::prelude::*;
+
+#[derive(Debug, Clone)]
+enum Mutation {
+    Overwrite(usize, u8),
+    Delete(usize, usize),
+    Duplicate(usize, usize),
+    Insert(usize, usize),
+    Truncate(usize),
+}
+
+/// Values and punctuation that parsers of numbers, TOML, JSON, XML and CSV get wrong.
+const TOKENS: &[&str] = &[
+    "NaN",
+    "nan",
+    "inf",
+    "-inf",
+    "1e999",
+    "-1e308",
+    "5e-324",
+    "0",
+    "-0",
+    "-1",
+    "18446744073709551616",
+    "[]",
+    "{}",
+    "[[",
+    "]]",
+    "\"",
+    "'",
+    "=",
+    ",",
+    ":",
+    "\n",
+    "\n[x]\n",
+    "<",
+    "/>",
+    "<joint>",
+    "</robot>",
+    "&amp;",
+    "\u{0}",
+    "é",
+    "true",
+    "null",
+    "#",
+    "\\",
+];
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Overwrite(i, b)),
+        (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Delete(i, n)),
+        (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Duplicate(i, n)),
+        (any::<usize>(), 0..TOKENS.len()).prop_map(|(i, t)| Mutation::Insert(i, t)),
+        any::<usize>().prop_map(Mutation::Truncate),
+    ]
+}
+
+fn mutate(seed: &str, mutations: &[Mutation]) -> String {
+    let mut bytes = seed.as_bytes().to_vec();
+    for m in mutations {
+        let len = bytes.len().max(1);
+        match *m {
+            Mutation::Overwrite(i, b) if !bytes.is_empty() => bytes[i % len] = b,
+            Mutation::Delete(i, n) if !bytes.is_empty() => {
+                let start = i % len;
+                let end = (start + n).min(bytes.len());
+                bytes.drain(start..end);
+            }
+            Mutation::Duplicate(i, n) if !bytes.is_empty() => {
+                let start = i % len;
+                let end = (start + n).min(bytes.len());
+                let copy = bytes[start..end].to_vec();
+                bytes.splice(end..end, copy);
+            }
+            Mutation::Insert(i, t) => {
+                let at = i % (bytes.len() + 1);
+                bytes.splice(at..at, TOKENS[t].bytes());
+            }
+            Mutation::Truncate(i) => bytes.truncate(i % (bytes.len() + 1)),
+            _ => {}
+        }
+    }
+    String::from_utf8_lossy(&bytes).into_owned()
+}
+
+/// A refusal must say something.
+fn said<E: std::fmt::Display>(result: Result<(), E>) -> Result<(), TestCaseError> {
+    if let Err(e) = result {
+        let message = e.to_string();
+        prop_assert!(!message.trim().is_empty(), "an error without a message");
+    }
+    Ok(())
+}
+
+fn case(seeds: &'static [&'static str]) -> impl Strategy<Value = String> {
+    (0..seeds.len(), prop::collection::vec(mutation(), 1..8))
+        .prop_map(move |(s, ms)| mutate(seeds[s], &ms))
+}
+
+const SCENES: &[&str] = &[
+    include_str!("../../../scenes/study_wide.toml"),
+    include_str!("../../../scenes/study_conflict.toml"),
+    include_str!("../../../scenes/prior_art.toml"),
+];
+
+const EXPERIMENTS: &[&str] = &[
+    include_str!("../../../experiments/paper.toml"),
+    include_str!("../../../experiments/quick.toml"),
+    include_str!("../../../experiments/learners.toml"),
+    include_str!("../../../experiments/ablations/passive-aggressive.toml"),
+];
+
+const REQUESTS: &[&str] = &[
+    r#"{"trajectory": {"waypoints": [[0, 0], [0, 0], [0, 0], [0, 0], [0, 0]]}, "corrections": [{"index": 2, "q": [1, -2]}]}"#,
+    r#"{"trajectory": {"waypoints": [[0.1], [0.2], [0.3], [0.4], [0.5], [0.6]]}, "corrections": [{"index": 1, "q": [1]}, {"index": 4, "q": [-0.5]}]}"#,
+];
+
+const MATRICES: &[&str] = &[
+    "[[2, -1, 0, 0, 0], [-1, 2, -1, 0, 0], [0, -1, 2, -1, 0], [0, 0, -1, 2, -1], [0, 0, 0, -1, 2]]",
+    "[[1, 0.5, 0.1, 0, 0], [0.5, 1, 0.5, 0.1, 0], [0.1, 0.5, 1, 0.5, 0.1], [0, 0.1, 0.5, 1, 0.5], [0, 0, 0.1, 0.5, 1]]",
+];
+
+const NAMES: &[&str] = &[
+    "rbf:3",
+    "velocity",
+    "adaptive:euclidean,velocity,rbf:2.5",
+    "kalman:0.01",
+    "confidence:2",
+    "passive-aggressive",
+];
+
+const CSV: &[&str] = &[concat!(
+    "experiment,scene,types,instances,hidden,environment,norm,learner,beta,user,iteration,",
+    "normalized_cost,true_cost,weight_error,regret,corrected_index,plan_success,plan_status,",
+    "weights,confidence,updated_feature,weight_sd,update_alignment,interpretation_error,",
+    "belief_mode,belief\n",
+    "sim,random,1,1,0,0,adaptive,gradient,3.1622776601683795,largest,0,1,0.5,1,0,,true,",
+    "converged,0,,,,,,,\n",
+    "sim,random,1,1,0,0,adaptive,gradient,3.1622776601683795,largest,1,0.4,0.2,0.3,0.4,10,true,",
+    "converged,-0.25,,,,0.9,0.5,velocity,euclidean=0.500000 velocity=0.500000\n",
+)];
+
+proptest! {
+    #[test]
+    fn urdf(text in case(&[JACO2_URDF])) {
+        said(Robot::from_urdf_str(&text, JACO2_BASE, JACO2_TIP).map(|_| ()))?;
+    }
+
+    #[test]
+    fn scene_toml(text in case(SCENES)) {
+        let robot = Robot::jaco2();
+        said(Scene::from_toml_str(&text, &robot).map(|_| ()))?;
+    }
+
+    #[test]
+    fn experiment_config(text in case(EXPERIMENTS)) {
+        said(amend_sim::ExperimentConfig::from_toml_str(&text, "fuzz.toml").map(|_| ()))?;
+    }
+
+    #[test]
+    fn study_protocol(text in case(&[include_str!("../../amend-studio/protocols/paper.toml")])) {
+        said(amend_studio::protocol::Protocol::from_toml_str(&text, "fuzz.toml").map(|_| ()))?;
+    }
+
+    /// The `amend extrapolate` request, extrapolated under a metric, a kernel and adaptive.
+    #[test]
+    fn extrapolate_request(text in case(REQUESTS)) {
+        #[derive(serde::Deserialize)]
+        struct Request {
+            trajectory: Trajectory,
+            corrections: Vec<Correction>,
+        }
+        match serde_json::from_str::<Request>(&text) {
+            Err(e) => said::<serde_json::Error>(Err(e))?,
+            Ok(r) => {
+                for norm in [Norm::velocity(), Norm::rbf(3.0).unwrap()] {
+                    for goal in [Goal::Fixed, Goal::Free] {
+                        said(extrapolate(&r.trajectory, &r.corrections, &norm, goal).map(|_| ()))?;
+                    }
+                }
+                let mut adaptive = Interpretation::adaptive().start(&[]).unwrap();
+                said(adaptive.interpret(&r.trajectory, &r.corrections, Goal::Fixed).map(|_| ()))?;
+            }
+        }
+    }
+
+    #[test]
+    fn norm_matrix(text in case(MATRICES)) {
+        match serde_json::from_str::<Vec<Vec<f64>>>(&text) {
+            Err(e) => said::<serde_json::Error>(Err(e))?,
+            Ok(rows) => {
+                said(CustomMetric::from_rows(rows.clone()).map(|_| ()))?;
+                said(CustomKernel::from_rows(rows).map(|_| ()))?;
+            }
+        }
+    }
+
+    #[test]
+    fn names(text in case(NAMES)) {
+        said(text.parse::<Interpretation>().map(|_| ()))?;
+        said(text.parse::<LearnerSpec>().map(|_| ()))?;
+    }
+
+    /// A results CSV being resumed.
+    #[test]
+    fn results_csv(text in case(CSV)) {
+        let mut file = tempfile::NamedTempFile::new().unwrap();
+        file.write_all(text.as_bytes()).unwrap();
+        said(amend_sim::results::read_rows(file.path()).map(|_| ()))?;
+    }
+}
