@@ -369,25 +369,7 @@ impl fmt::Display for Analysis {
         )?;
         for r in &self.results {
             writeln!(f, "\n{}: {}", r.measure.name, r.measure.description)?;
-            write!(f, "  {:<16} {:<11}", "scene", "instruction")?;
-            for n in &self.norms {
-                write!(f, " {n:>22}")?;
-            }
-            writeln!(f)?;
-            for ((scene, instruction), by_norm) in &r.means {
-                write!(f, "  {scene:<16} {instruction:<11}")?;
-                for n in &self.norms {
-                    match by_norm.get(n) {
-                        Some(s) => write!(
-                            f,
-                            " {:>22}",
-                            format!("{:.3} ({:.3}, {})", s.mean, s.sd, s.n)
-                        )?,
-                        None => write!(f, " {:>22}", "-")?,
-                    }
-                }
-                writeln!(f)?;
-            }
+            write_cells(f, &self.norms, &r.means)?;
             match &r.anova {
                 Ok((n, a)) => writeln!(
                     f,
@@ -406,25 +388,7 @@ impl fmt::Display for Analysis {
                 "\nqueries: which interpretation participants meant, {} answers from finished parts; cells: each participant's share of the queries showing the norm in which they chose it, mean (sd, n)",
                 q.answers
             )?;
-            write!(f, "  {:<16} {:<11}", "scene", "instruction")?;
-            for n in &q.norms {
-                write!(f, " {n:>22}")?;
-            }
-            writeln!(f)?;
-            for ((scene, instruction), by_norm) in &q.shares {
-                write!(f, "  {scene:<16} {instruction:<11}")?;
-                for n in &q.norms {
-                    match by_norm.get(n) {
-                        Some(s) => write!(
-                            f,
-                            " {:>22}",
-                            format!("{:.3} ({:.3}, {})", s.mean, s.sd, s.n)
-                        )?,
-                        None => write!(f, " {:>22}", "-")?,
-                    }
-                }
-                writeln!(f)?;
-            }
+            write_cells(f, &q.norms, &q.shares)?;
             for (norm, t) in &q.tests {
                 writeln!(
                     f,
@@ -638,4 +602,32 @@ mod tests {
         let text = a.to_string();
         assert!(text.contains("F(1, 1)"), "{text}");
     }
+}
+
+/// A table of (scene, instruction) rows by norm, each cell "mean (sd, n)" or "-".
+fn write_cells(
+    f: &mut fmt::Formatter<'_>,
+    norms: &[String],
+    cells: &BTreeMap<(String, String), BTreeMap<String, Summary>>,
+) -> fmt::Result {
+    write!(f, "  {:<16} {:<11}", "scene", "instruction")?;
+    for n in norms {
+        write!(f, " {n:>22}")?;
+    }
+    writeln!(f)?;
+    for ((scene, instruction), by_norm) in cells {
+        write!(f, "  {scene:<16} {instruction:<11}")?;
+        for n in norms {
+            match by_norm.get(n) {
+                Some(s) => write!(
+                    f,
+                    " {:>22}",
+                    format!("{:.3} ({:.3}, {})", s.mean, s.sd, s.n)
+                )?,
+                None => write!(f, " {:>22}", "-")?,
+            }
+        }
+        writeln!(f)?;
+    }
+    Ok(())
 }
