@@ -404,6 +404,34 @@ impl fmt::Display for Analysis {
     }
 }
 
+/// A table of (scene, instruction) rows by norm, each cell "mean (sd, n)" or "-".
+fn write_cells(
+    f: &mut fmt::Formatter<'_>,
+    norms: &[String],
+    cells: &BTreeMap<(String, String), BTreeMap<String, Summary>>,
+) -> fmt::Result {
+    write!(f, "  {:<16} {:<11}", "scene", "instruction")?;
+    for n in norms {
+        write!(f, " {n:>22}")?;
+    }
+    writeln!(f)?;
+    for ((scene, instruction), by_norm) in cells {
+        write!(f, "  {scene:<16} {instruction:<11}")?;
+        for n in norms {
+            match by_norm.get(n) {
+                Some(s) => write!(
+                    f,
+                    " {:>22}",
+                    format!("{:.3} ({:.3}, {})", s.mean, s.sd, s.n)
+                )?,
+                None => write!(f, " {:>22}", "-")?,
+            }
+        }
+        writeln!(f)?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -602,32 +630,4 @@ mod tests {
         let text = a.to_string();
         assert!(text.contains("F(1, 1)"), "{text}");
     }
-}
-
-/// A table of (scene, instruction) rows by norm, each cell "mean (sd, n)" or "-".
-fn write_cells(
-    f: &mut fmt::Formatter<'_>,
-    norms: &[String],
-    cells: &BTreeMap<(String, String), BTreeMap<String, Summary>>,
-) -> fmt::Result {
-    write!(f, "  {:<16} {:<11}", "scene", "instruction")?;
-    for n in norms {
-        write!(f, " {n:>22}")?;
-    }
-    writeln!(f)?;
-    for ((scene, instruction), by_norm) in cells {
-        write!(f, "  {scene:<16} {instruction:<11}")?;
-        for n in norms {
-            match by_norm.get(n) {
-                Some(s) => write!(
-                    f,
-                    " {:>22}",
-                    format!("{:.3} ({:.3}, {})", s.mean, s.sd, s.n)
-                )?,
-                None => write!(f, " {:>22}", "-")?,
-            }
-        }
-        writeln!(f)?;
-    }
-    Ok(())
 }
