@@ -42,6 +42,15 @@ pub struct BeliefState {
 }
 
 impl BeliefState {
+    /// The state of `belief`: its candidates' labels, probabilities and mode.
+    pub fn of(belief: &amend_core::Belief) -> Self {
+        Self {
+            candidates: belief.candidates().iter().map(Norm::to_string).collect(),
+            probabilities: belief.probabilities(),
+            mode: belief.mode().to_string(),
+        }
+    }
+
     /// `euclidean=0.0123 velocity=0.9876 ...`: the belief in one CSV field.
     pub fn to_field(&self) -> String {
         self.candidates
@@ -240,11 +249,7 @@ pub fn step_interpreted<T: Task + ?Sized>(
             .map(|row| row.iter().copied().collect())
             .collect()
     });
-    let belief = interpreter.belief().map(|b| BeliefState {
-        candidates: b.candidates().iter().map(Norm::to_string).collect(),
-        probabilities: b.probabilities(),
-        mode: b.mode().to_string(),
-    });
+    let belief = interpreter.belief().map(BeliefState::of);
     let plan = task.plan(&weights, Some(plan));
     Ok(Step {
         corrections: corrections.to_vec(),

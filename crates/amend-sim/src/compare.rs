@@ -157,16 +157,7 @@ pub fn compare(
         entry.0 += r.normalized_cost;
         entry.1 += 1;
     }
-    let median = |v: &[f64]| {
-        let mut s = v.to_vec();
-        s.sort_by(f64::total_cmp);
-        let m = s.len() / 2;
-        if s.len() % 2 == 1 {
-            s[m]
-        } else {
-            0.5 * (s[m - 1] + s[m])
-        }
-    };
+    let median = |v: &[f64]| crate::median::median(&mut v.to_vec());
     let mut cells = Vec::new();
     for ((experiment, scene, types, instances, hidden, learner, user), by_norm) in scores {
         if by_norm.len() < 2 {

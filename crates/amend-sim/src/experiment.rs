@@ -381,12 +381,7 @@ fn final_medians(rows: &[ResultRow], config: &ExperimentConfig) -> Vec<FinalMedi
         .into_iter()
         .map(
             |((experiment, scene, types, instances, hidden, norm, learner, user), mut v)| {
-                v.sort_by(f64::total_cmp);
-                let median = if v.len() % 2 == 1 {
-                    v[v.len() / 2]
-                } else {
-                    0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
-                };
+                let median = crate::median::median(&mut v);
                 FinalMedian {
                     experiment,
                     scene,

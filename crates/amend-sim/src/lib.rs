@@ -8,6 +8,7 @@ mod error;
 pub mod experiment;
 pub mod figures;
 pub mod in_memory;
+pub mod median;
 pub mod planning_set;
 pub mod results;
 pub mod robot_world;

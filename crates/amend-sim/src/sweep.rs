@@ -405,15 +405,7 @@ fn choose(
                 TuningCriterion::Mean | TuningCriterion::ClippedMean => {
                     v.iter().sum::<f64>() / v.len() as f64
                 }
-                TuningCriterion::Median => {
-                    v.sort_by(f64::total_cmp);
-                    let m = v.len() / 2;
-                    if v.len() % 2 == 1 {
-                        v[m]
-                    } else {
-                        0.5 * (v[m - 1] + v[m])
-                    }
-                }
+                TuningCriterion::Median => crate::median::median(&mut v),
             },
         })
         .collect();

@@ -38,18 +38,6 @@ pub struct WeightsView {
     pub sd: Option<Vec<f64>>,
 }
 
-/// The adaptive interpretation's belief over norms, as bars (exploration only: a study
-/// participant never sees a norm's name).
-#[derive(Debug, Clone, Serialize)]
-pub struct BeliefView {
-    /// The candidate norms.
-    pub candidates: Vec<String>,
-    /// P(norm | corrections, answers), in the same order.
-    pub probabilities: Vec<f64>,
-    /// The most probable candidate.
-    pub mode: String,
-}
-
 /// "Which one did you mean?": two interpretations of the last correction.
 #[derive(Debug, Clone, Serialize)]
 pub struct QueryView {
@@ -127,7 +115,7 @@ pub struct SessionView {
     pub weights: Option<WeightsView>,
     /// The adaptive interpretation's belief (exploration only, when the last correction was
     /// under an adaptive norm).
-    pub belief: Option<BeliefView>,
+    pub belief: Option<amend_learn::BeliefState>,
     /// The question waiting for an answer (phase `ask`).
     pub query: Option<QueryView>,
     /// The norms to choose from (exploration only).
@@ -204,11 +192,7 @@ impl Session {
                 .interpreter
                 .belief()
                 .filter(|_| exploring)
-                .map(|b| BeliefView {
-                    candidates: b.candidates().iter().map(|c| c.to_string()).collect(),
-                    probabilities: b.probabilities(),
-                    mode: b.mode().to_string(),
-                }),
+                .map(amend_learn::BeliefState::of),
             query: self
                 .query
                 .as_ref()

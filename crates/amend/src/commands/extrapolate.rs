@@ -2,7 +2,8 @@
 
 use std::io::Read;
 
-use amend_core::{Correction, Goal, Norm, Trajectory};
+use amend_core::{Correction, Goal, Trajectory};
+use amend_learn::BeliefState;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
@@ -54,16 +55,9 @@ struct Earlier {
 #[derive(Serialize)]
 struct Response {
     trajectory: Trajectory,
+    /// An adaptive interpretation's belief after the corrections.
     #[serde(skip_serializing_if = "Option::is_none")]
-    belief: Option<Belief>,
-}
-
-/// An adaptive interpretation's belief after the corrections.
-#[derive(Serialize)]
-struct Belief {
-    candidates: Vec<String>,
-    probabilities: Vec<f64>,
-    mode: String,
+    belief: Option<BeliefState>,
 }
 
 /// Runs the command.
@@ -94,10 +88,6 @@ pub fn run(args: Args) -> Result<()> {
             .with_context(|| format!("history entry {k} is refused"))?;
     }
     let trajectory = interpreter.interpret(&request.trajectory, &request.corrections, goal)?;
-    let belief = interpreter.belief().map(|b| Belief {
-        candidates: b.candidates().iter().map(Norm::to_string).collect(),
-        probabilities: b.probabilities(),
-        mode: b.mode().to_string(),
-    });
+    let belief = interpreter.belief().map(BeliefState::of);
     super::print_all(&serde_json::to_string(&Response { trajectory, belief })?)
 }
