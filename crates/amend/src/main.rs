@@ -33,6 +33,7 @@ enum Command {
     Sim(commands::sim::Args),
     Figures(commands::figures::Args),
     Studio(commands::studio::Args),
+    Ros(commands::ros::Args),
     #[command(subcommand)]
     Study(commands::study::Study),
     #[command(subcommand)]
@@ -51,6 +52,7 @@ fn main() -> ExitCode {
         Command::Sim(args) => commands::sim::run(args),
         Command::Figures(args) => commands::figures::run(args),
         Command::Studio(args) => commands::studio::run(args),
+        Command::Ros(args) => commands::ros::run(args),
         Command::Study(study) => commands::study::run(study),
         Command::Bench(bench) => commands::bench::run(bench),
     };

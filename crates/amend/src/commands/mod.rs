@@ -10,6 +10,7 @@ pub mod numbers;
 pub mod plan;
 pub mod propagation;
 pub mod robot_arg;
+pub mod ros;
 pub mod scene_arg;
 pub mod sim;
 pub mod step;

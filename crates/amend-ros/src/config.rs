@@ -1,0 +1,449 @@
+//! The bridge's settings: one TOML file (`amend ros --config FILE`), every field optional, the
+//! defaults those of kinova-ros's j2s7s300 driver. `amend ros --print-config` prints them.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{BridgeError, Result};
+
+/// kinova-ros's default arm: the 7-DOF JACO2 with three fingers, `j2s7s300`.
+pub const KINOVA_PREFIX: &str = "j2s7s300";
+
+/// Every setting of the bridge.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BridgeConfig {
+    /// Where the ROS master is and what the bridge calls itself.
+    pub ros: RosSettings,
+    /// The arm, its scene, and its joints' names on the wire.
+    pub arm: ArmSettings,
+    /// Topic names; an empty name turns that topic off.
+    pub topics: Topics,
+    /// Following a plan.
+    pub control: ControlSettings,
+    /// Telling a person's push from tracking error.
+    pub detect: DetectSettings,
+    /// What the bridge refuses.
+    pub safety: SafetySettings,
+    /// Interpretation, learner and rate.
+    pub learning: LearningSettings,
+    /// The study database.
+    pub log: LogSettings,
+}
+
+/// The master and the node.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RosSettings {
+    /// The master's URI; empty: `ROS_MASTER_URI`, else `http://localhost:11311`.
+    pub master_uri: String,
+    /// The bridge's node name.
+    pub node_name: String,
+    /// How often the master is checked (seconds): a restarted master is re-registered with.
+    pub master_check: f64,
+}
+
+/// The arm and its task.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ArmSettings {
+    /// A URDF file; empty: the built-in JACO2.
+    pub urdf: String,
+    /// The URDF's base and tip links (only with `urdf`).
+    pub base_link: String,
+    /// See `base_link`.
+    pub tip_link: String,
+    /// A built-in scene name or a scene TOML file: the start, the goal, the objects, and the
+    /// features the robot learns (its `[preferences]`).
+    pub scene: String,
+    /// The arm's joint names in the joint states, in the URDF's chain order (the names of
+    /// other joints in a message, the fingers', are ignored).
+    pub joint_names: Vec<String>,
+    /// Waypoints per plan.
+    pub waypoints: usize,
+    /// How long one execution from start to goal takes (seconds).
+    pub duration: f64,
+    /// Executions from start to goal (after each the arm returns to the start); 0: until
+    /// stopped.
+    pub runs: usize,
+}
+
+/// Topic names.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Topics {
+    /// `sensor_msgs/JointState` in (radians).
+    pub joint_state: String,
+    /// kinova-ros's `out/joint_torques` in (`kinova_msgs/JointAngles` holding N m); empty: no
+    /// torque detection.
+    pub joint_torques: String,
+    /// kinova-ros's `in/joint_velocity` out (`kinova_msgs/JointVelocity`, degrees per second,
+    /// streamed at `control.rate`); empty: not sent.
+    pub joint_velocity: String,
+    /// The plan as a `trajectory_msgs/JointTrajectory`, for other arms' controllers and
+    /// simulators, sent whenever the plan changes; empty: not sent.
+    pub trajectory: String,
+    /// The plan's tip path for RViz (`nav_msgs/Path`).
+    pub plan_path: String,
+    /// The extrapolated trajectory's tip path after a correction (`nav_msgs/Path`).
+    pub corrected_path: String,
+    /// The plan's end pose (`geometry_msgs/PoseStamped`).
+    pub goal: String,
+    /// The learned weights after every step (`std_msgs/Float64MultiArray`, one labelled
+    /// dimension per feature).
+    pub weights: String,
+    /// The frame of the published paths and poses: the URDF's base link.
+    pub frame_id: String,
+}
+
+/// Following a plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControlSettings {
+    /// Commands per second (kinova-ros needs its velocity commands at 100 Hz).
+    pub rate: f64,
+    /// Feedback gain on the tracking error (1/s): v = qdot_plan + gain (q_plan - q).
+    pub gain: f64,
+    /// Speed to the start of a plan, rad/s per joint.
+    pub approach_speed: f64,
+    /// When the arm counts as at a configuration (radians, every joint).
+    pub tolerance: f64,
+    /// After a correction the arm continues on the new plan from where the person left it;
+    /// the gap closes over this many seconds.
+    pub blend: f64,
+    /// Seconds to hold at the goal before returning to the start.
+    pub pause: f64,
+}
+
+/// Telling a push from tracking error.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DetectSettings {
+    /// A push begins when a joint leaves its commanded position by more than this (radians)
+    /// ...
+    pub deviation: f64,
+    /// ... for this long (seconds).
+    pub dwell: f64,
+    /// Or when a joint's torque, less its bias at rest, exceeds this (N m; 0: off). Bajcsy et
+    /// al. (2017) used 8 N m on the JACO2.
+    pub torque: f64,
+    /// The person has let go when every joint moves slower than this (rad/s) ...
+    pub release_speed: f64,
+    /// ... for this long (seconds), and the torques are under their threshold.
+    pub release_time: f64,
+}
+
+/// What the bridge refuses.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SafetySettings {
+    /// Stop (command zero) when no valid joint state came for this long (seconds).
+    /// kinova-ros publishes at 10 Hz by default.
+    pub stale_after: f64,
+    /// A joint state whose stamp is older than this (seconds) is refused.
+    pub max_age: f64,
+    /// Commanded speeds are capped at this fraction of each joint's URDF velocity limit ...
+    pub velocity_scale: f64,
+    /// ... and at this, rad/s, for joints without one.
+    pub max_speed: f64,
+    /// Joints stop this far (radians) inside their URDF position limits.
+    pub limit_margin: f64,
+}
+
+/// The learning step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LearningSettings {
+    /// The interpretation: a norm name (`euclidean`, `velocity`, `rbf:3`, ...) or
+    /// `adaptive[:NORM,...]`.
+    pub norm: String,
+    /// The learner (`gradient`, `kalman`, `one-feature`, `confidence`, `passive-aggressive`).
+    pub learner: String,
+    /// The learning rate beta.
+    pub beta: f64,
+    /// Corrections at most; later pushes are yielded to but not learned from.
+    pub max_corrections: usize,
+}
+
+/// The study database.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LogSettings {
+    /// The SQLite file (the studio's schema); empty: no log.
+    pub db: String,
+    /// The participant's label; empty: `robot-` and the start time.
+    pub participant: String,
+}
+
+impl Default for RosSettings {
+    fn default() -> Self {
+        Self {
+            master_uri: String::new(),
+            node_name: "amend_bridge".into(),
+            master_check: 1.0,
+        }
+    }
+}
+
+impl Default for ArmSettings {
+    fn default() -> Self {
+        Self {
+            urdf: String::new(),
+            base_link: String::new(),
+            tip_link: String::new(),
+            scene: "study-conflict".into(),
+            joint_names: (1..=7)
+                .map(|k| format!("{KINOVA_PREFIX}_joint_{k}"))
+                .collect(),
+            waypoints: 21,
+            duration: 10.0,
+            runs: 0,
+        }
+    }
+}
+
+impl Default for Topics {
+    fn default() -> Self {
+        let driver = format!("/{KINOVA_PREFIX}_driver");
+        Self {
+            joint_state: format!("{driver}/out/joint_state"),
+            joint_torques: format!("{driver}/out/joint_torques"),
+            joint_velocity: format!("{driver}/in/joint_velocity"),
+            trajectory: "/amend/joint_trajectory".into(),
+            plan_path: "/amend/plan".into(),
+            corrected_path: "/amend/corrected".into(),
+            goal: "/amend/goal".into(),
+            weights: "/amend/weights".into(),
+            frame_id: format!("{KINOVA_PREFIX}_link_base"),
+        }
+    }
+}
+
+impl Default for ControlSettings {
+    fn default() -> Self {
+        Self {
+            rate: 100.0,
+            gain: 2.0,
+            approach_speed: 0.2,
+            tolerance: 0.02,
+            blend: 1.0,
+            pause: 2.0,
+        }
+    }
+}
+
+impl Default for DetectSettings {
+    fn default() -> Self {
+        Self {
+            deviation: 0.1,
+            dwell: 0.2,
+            torque: 8.0,
+            release_speed: 0.05,
+            release_time: 0.5,
+        }
+    }
+}
+
+impl Default for SafetySettings {
+    fn default() -> Self {
+        Self {
+            stale_after: 0.5,
+            max_age: 0.5,
+            velocity_scale: 0.5,
+            max_speed: 0.35,
+            limit_margin: 0.02,
+        }
+    }
+}
+
+impl Default for LearningSettings {
+    fn default() -> Self {
+        Self {
+            norm: "velocity".into(),
+            learner: "gradient".into(),
+            beta: 100.0,
+            max_corrections: 20,
+        }
+    }
+}
+
+impl Default for LogSettings {
+    fn default() -> Self {
+        Self {
+            db: "amend-ros.sqlite".into(),
+            participant: String::new(),
+        }
+    }
+}
+
+impl BridgeConfig {
+    /// Parses and checks a config; `file` names it in errors.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self> {
+        let config: BridgeConfig = toml::from_str(text).map_err(|e| BridgeError::Config {
+            file: file.to_string(),
+            message: e.message().to_string(),
+        })?;
+        config.check().map_err(|message| BridgeError::Config {
+            file: file.to_string(),
+            message,
+        })?;
+        Ok(config)
+    }
+
+    /// Reads and checks a config file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| BridgeError::Io {
+            context: format!("cannot read the config {}", path.display()),
+            source,
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The config as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("every field serialises")
+    }
+
+    /// The master URI: the config's, else `ROS_MASTER_URI`, else the ROS default.
+    pub fn master_uri(&self) -> String {
+        if !self.ros.master_uri.is_empty() {
+            return self.ros.master_uri.clone();
+        }
+        std::env::var("ROS_MASTER_URI")
+            .ok()
+            .filter(|s| !s.is_empty())
+            .unwrap_or_else(|| "http://localhost:11311".into())
+    }
+
+    /// The database file, if logging.
+    pub fn db(&self) -> Option<PathBuf> {
+        (!self.log.db.is_empty()).then(|| PathBuf::from(&self.log.db))
+    }
+
+    /// Checks every number's range; the message names the field, its value and the range.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        let positive = [
+            ("ros.master_check", self.ros.master_check),
+            ("arm.duration", self.arm.duration),
+            ("control.rate", self.control.rate),
+            ("control.approach_speed", self.control.approach_speed),
+            ("control.tolerance", self.control.tolerance),
+            ("control.blend", self.control.blend),
+            ("detect.deviation", self.detect.deviation),
+            ("detect.release_speed", self.detect.release_speed),
+            ("safety.stale_after", self.safety.stale_after),
+            ("safety.max_age", self.safety.max_age),
+            ("safety.velocity_scale", self.safety.velocity_scale),
+            ("safety.max_speed", self.safety.max_speed),
+            ("learning.beta", self.learning.beta),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(format!("{name} is {value}, expected a finite number > 0"));
+            }
+        }
+        let non_negative = [
+            ("control.gain", self.control.gain),
+            ("control.pause", self.control.pause),
+            ("detect.dwell", self.detect.dwell),
+            ("detect.torque", self.detect.torque),
+            ("detect.release_time", self.detect.release_time),
+            ("safety.limit_margin", self.safety.limit_margin),
+        ];
+        for (name, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(format!("{name} is {value}, expected a finite number >= 0"));
+            }
+        }
+        if self.safety.velocity_scale > 1.0 {
+            return Err(format!(
+                "safety.velocity_scale is {}, expected at most 1 (a fraction of the URDF's limits)",
+                self.safety.velocity_scale
+            ));
+        }
+        if !(3..=201).contains(&self.arm.waypoints) {
+            return Err(format!(
+                "arm.waypoints is {}, expected 3 to 201",
+                self.arm.waypoints
+            ));
+        }
+        if self.arm.joint_names.is_empty() {
+            return Err("arm.joint_names is empty, expected the arm's joint names".into());
+        }
+        if let Some(name) = self
+            .arm
+            .joint_names
+            .iter()
+            .enumerate()
+            .find_map(|(i, n)| self.arm.joint_names[..i].contains(n).then_some(n))
+        {
+            return Err(format!("arm.joint_names names {name:?} twice"));
+        }
+        if self.topics.joint_state.is_empty() {
+            return Err("topics.joint_state is empty, expected the joint state topic".into());
+        }
+        if self.topics.joint_velocity.is_empty() && self.topics.trajectory.is_empty() {
+            return Err(
+                "topics.joint_velocity and topics.trajectory are both empty: the bridge could not command the arm"
+                    .into(),
+            );
+        }
+        if self.urdf_given() != (!self.arm.base_link.is_empty() && !self.arm.tip_link.is_empty()) {
+            return Err(
+                "arm.urdf, arm.base_link and arm.tip_link go together: give all three or none"
+                    .into(),
+            );
+        }
+        if self.learning.max_corrections == 0 {
+            return Err("learning.max_corrections is 0, expected at least 1".into());
+        }
+        Ok(())
+    }
+
+    fn urdf_given(&self) -> bool {
+        !self.arm.urdf.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_round_trip_and_pass_their_checks() {
+        let config = BridgeConfig::default();
+        assert_eq!(config.check(), Ok(()));
+        let back = BridgeConfig::from_toml_str(&config.to_toml(), "printed").unwrap();
+        assert_eq!(back, config);
+        assert_eq!(
+            BridgeConfig::from_toml_str("", "empty").unwrap(),
+            BridgeConfig::default()
+        );
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        for (text, needle) in [
+            ("[control]\nrate = 0.0", "control.rate is 0"),
+            ("[safety]\nvelocity_scale = 2.0", "velocity_scale is 2"),
+            ("[arm]\nwaypoints = 2", "arm.waypoints is 2"),
+            ("[arm]\njoint_names = [\"a\", \"a\"]", "\"a\" twice"),
+            ("[arm]\nurdf = \"x.urdf\"", "go together"),
+            (
+                "[topics]\njoint_velocity = \"\"\ntrajectory = \"\"",
+                "both empty",
+            ),
+            ("[arm]\nspeed = 1.0", "unknown field `speed`"),
+            ("[detect]\ntorque = -1.0", "detect.torque is -1"),
+        ] {
+            let err = BridgeConfig::from_toml_str(text, "test.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains(needle) && err.contains("test.toml"),
+                "{text}: {err}"
+            );
+        }
+    }
+}

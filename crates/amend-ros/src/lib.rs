@@ -1,0 +1,31 @@
+//! amend's ROS 1 bridge (`amend ros`): learns from physical corrections of an arm.
+//!
+//! The bridge reads the arm's joint states, plans with the current weights, and streams the
+//! plan to the arm as kinova-ros's joint velocities (and, for other arms' controllers, as a
+//! `trajectory_msgs/JointTrajectory`). When a person pushes the arm away from the plan and
+//! lets go, it takes where they left the arm as a correction of the waypoint nearest in time,
+//! runs one learning step (`amend_learn::step_interpreted`: extrapolate, update, replan) and
+//! continues on the new plan from there. Everything is recorded in the studio's database, so
+//! `amend study export` and `analyze` read a robot session as they read a screen one.
+//!
+//! [`bridge`] is the logic, free of ROS (joint states in, commands out); [`run`] is its loop
+//! over a [`transport::Transport`], of which [`ros1::Ros1`] is the ROS 1 one. docs/ROS.md says
+//! how to run it on a JACO2.
+#![warn(missing_docs)]
+
+pub mod bridge;
+pub mod config;
+pub mod detect;
+mod error;
+pub mod messages;
+pub mod motion;
+pub mod ros1;
+mod run;
+pub mod safety;
+pub mod teacher;
+pub mod transport;
+
+pub use bridge::{Bridge, Event, Output};
+pub use config::BridgeConfig;
+pub use error::{BridgeError, Result};
+pub use run::{Summary, run};

@@ -1,0 +1,300 @@
+//! ROS 1 through roslibrust's native client (TCPROS and XML-RPC in Rust: no ROS installation
+//! at build or run time). kinova-ros's interfaces: joint states in (`sensor_msgs/JointState`),
+//! torques in (`kinova_msgs/JointAngles` holding N m, as the driver advertises
+//! `out/joint_torques`), velocities out (`kinova_msgs/JointVelocity`, degrees per second).
+
+use amend_robot::Robot;
+use nalgebra::UnitQuaternion;
+use roslibrust::codegen::integral_types::{Duration, Time};
+use roslibrust::ros1::{MasterClient, NodeHandle, Publisher};
+use tokio::sync::mpsc;
+
+use crate::bridge::Output;
+use crate::config::BridgeConfig;
+use crate::error::{BridgeError, Result};
+use crate::messages::{
+    geometry_msgs, kinova_msgs, nav_msgs, sensor_msgs, std_msgs, trajectory_msgs,
+};
+use crate::transport::{Health, Incoming, Transport};
+
+/// A ROS 1 node: the bridge's subscriptions and publishers.
+pub struct Ros1 {
+    node: NodeHandle,
+    master_uri: String,
+    name: String,
+    client_uri: String,
+    joint_names: Vec<String>,
+    frame_id: String,
+    velocity: Option<Publisher<kinova_msgs::JointVelocity>>,
+    trajectory: Option<Publisher<trajectory_msgs::JointTrajectory>>,
+    plan_path: Option<Publisher<nav_msgs::Path>>,
+    corrected_path: Option<Publisher<nav_msgs::Path>>,
+    goal: Option<Publisher<geometry_msgs::PoseStamped>>,
+    weights: Option<Publisher<std_msgs::Float64MultiArray>>,
+    tasks: Vec<tokio::task::JoinHandle<()>>,
+}
+
+impl Drop for Ros1 {
+    fn drop(&mut self) {
+        for task in &self.tasks {
+            task.abort();
+        }
+    }
+}
+
+fn ros(context: &str) -> impl Fn(roslibrust::ros1::NodeError) -> BridgeError + '_ {
+    move |e| BridgeError::Ros(format!("{context}: {e}"))
+}
+
+fn now() -> Time {
+    Time::try_from(std::time::SystemTime::now()).unwrap_or_default()
+}
+
+fn header(frame_id: &str) -> std_msgs::Header {
+    std_msgs::Header {
+        seq: 0,
+        stamp: now(),
+        frame_id: frame_id.to_string(),
+    }
+}
+
+async fn advertise<T: roslibrust::RosMessageType>(
+    node: &NodeHandle,
+    topic: &str,
+    latched: bool,
+) -> Result<Option<Publisher<T>>> {
+    if topic.is_empty() {
+        return Ok(None);
+    }
+    let publisher = node
+        .advertise::<T>(topic, 10, latched)
+        .await
+        .map_err(ros(&format!("cannot advertise {topic}")))?;
+    Ok(Some(publisher))
+}
+
+impl Ros1 {
+    fn path(&self, rows: &[Vec<f64>], robot: &Robot) -> nav_msgs::Path {
+        let mut frames = robot.frames();
+        let poses = rows
+            .iter()
+            .filter_map(|q| {
+                robot.forward_kinematics(q, &mut frames).ok()?;
+                Some(self.pose(frames.tip()))
+            })
+            .collect();
+        nav_msgs::Path {
+            header: header(&self.frame_id),
+            poses,
+        }
+    }
+
+    fn pose(&self, tip: &nalgebra::IsometryMatrix3<f64>) -> geometry_msgs::PoseStamped {
+        let p = tip.translation.vector;
+        let r = UnitQuaternion::from_rotation_matrix(&tip.rotation);
+        geometry_msgs::PoseStamped {
+            header: header(&self.frame_id),
+            pose: geometry_msgs::Pose {
+                position: geometry_msgs::Point {
+                    x: p.x,
+                    y: p.y,
+                    z: p.z,
+                },
+                orientation: geometry_msgs::Quaternion {
+                    x: r.i,
+                    y: r.j,
+                    z: r.k,
+                    w: r.w,
+                },
+            },
+        }
+    }
+}
+
+async fn publish<T: roslibrust::RosMessageType>(
+    publisher: &Option<Publisher<T>>,
+    message: &T,
+) -> Result<()> {
+    if let Some(p) = publisher {
+        p.publish(message)
+            .await
+            .map_err(|e| BridgeError::Ros(format!("cannot publish: {e}")))?;
+    }
+    Ok(())
+}
+
+impl Transport for Ros1 {
+    async fn connect(config: &BridgeConfig, incoming: mpsc::Sender<Incoming>) -> Result<Self> {
+        let master_uri = config.master_uri();
+        let name = format!("/{}", config.ros.node_name.trim_start_matches('/'));
+        let node = NodeHandle::new(&master_uri, &name)
+            .await
+            .map_err(ros(&format!(
+                "cannot register with the master at {master_uri}"
+            )))?;
+        let client_uri = node
+            .get_client_uri()
+            .await
+            .map_err(ros("cannot read the node's URI"))?;
+        let topics = &config.topics;
+        let mut tasks = Vec::new();
+        let mut states = node
+            .subscribe::<sensor_msgs::JointState>(&topics.joint_state, 10)
+            .await
+            .map_err(ros(&format!("cannot subscribe to {}", topics.joint_state)))?;
+        let tx = incoming.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Some(message) = states.next().await {
+                let item = match message {
+                    Ok(m) => Incoming::JointState(m),
+                    Err(e) => Incoming::Unreadable(format!("a joint state: {e}")),
+                };
+                if tx.send(item).await.is_err() {
+                    break;
+                }
+            }
+        }));
+        if !topics.joint_torques.is_empty() {
+            let mut torques = node
+                .subscribe::<kinova_msgs::JointAngles>(&topics.joint_torques, 10)
+                .await
+                .map_err(ros(&format!(
+                    "cannot subscribe to {}",
+                    topics.joint_torques
+                )))?;
+            let tx = incoming;
+            tasks.push(tokio::spawn(async move {
+                while let Some(message) = torques.next().await {
+                    let item = match message {
+                        Ok(t) => Incoming::Torques(
+                            [
+                                t.joint1, t.joint2, t.joint3, t.joint4, t.joint5, t.joint6,
+                                t.joint7,
+                            ]
+                            .iter()
+                            .map(|&x| f64::from(x))
+                            .collect(),
+                        ),
+                        Err(e) => Incoming::Unreadable(format!("joint torques: {e}")),
+                    };
+                    if tx.send(item).await.is_err() {
+                        break;
+                    }
+                }
+            }));
+        }
+        Ok(Self {
+            velocity: advertise(&node, &topics.joint_velocity, false).await?,
+            trajectory: advertise(&node, &topics.trajectory, true).await?,
+            plan_path: advertise(&node, &topics.plan_path, true).await?,
+            corrected_path: advertise(&node, &topics.corrected_path, true).await?,
+            goal: advertise(&node, &topics.goal, true).await?,
+            weights: advertise(&node, &topics.weights, true).await?,
+            node,
+            master_uri,
+            name,
+            client_uri,
+            joint_names: config.arm.joint_names.clone(),
+            frame_id: topics.frame_id.clone(),
+            tasks,
+        })
+    }
+
+    async fn send_velocity(&self, v: &[f64]) -> Result<()> {
+        let Some(publisher) = &self.velocity else {
+            return Ok(());
+        };
+        if v.len() != 7 {
+            return Err(BridgeError::Ros(format!(
+                "kinova_msgs/JointVelocity carries 7 joints, the arm has {}",
+                v.len()
+            )));
+        }
+        let deg = |x: f64| x.to_degrees() as f32;
+        let message = kinova_msgs::JointVelocity {
+            joint1: deg(v[0]),
+            joint2: deg(v[1]),
+            joint3: deg(v[2]),
+            joint4: deg(v[3]),
+            joint5: deg(v[4]),
+            joint6: deg(v[5]),
+            joint7: deg(v[6]),
+        };
+        publisher
+            .publish(&message)
+            .await
+            .map_err(|e| BridgeError::Ros(format!("cannot send a velocity command: {e}")))
+    }
+
+    async fn publish(&self, output: &Output, robot: &Robot) -> Result<()> {
+        match output {
+            Output::Trajectory { points, times } => {
+                let message = trajectory_msgs::JointTrajectory {
+                    header: header(&self.frame_id),
+                    joint_names: self.joint_names.clone(),
+                    points: points
+                        .iter()
+                        .zip(times)
+                        .map(|(q, t)| trajectory_msgs::JointTrajectoryPoint {
+                            positions: q.clone(),
+                            velocities: vec![],
+                            accelerations: vec![],
+                            effort: vec![],
+                            time_from_start: Duration {
+                                sec: t.floor() as i32,
+                                nsec: ((t - t.floor()) * 1e9) as i32,
+                            },
+                        })
+                        .collect(),
+                };
+                publish(&self.trajectory, &message).await
+            }
+            Output::Plan(rows) => {
+                publish(&self.plan_path, &self.path(rows, robot)).await?;
+                let mut frames = robot.frames();
+                if let Some(last) = rows.last()
+                    && robot.forward_kinematics(last, &mut frames).is_ok()
+                {
+                    publish(&self.goal, &self.pose(frames.tip())).await?;
+                }
+                Ok(())
+            }
+            Output::Corrected(rows) => publish(&self.corrected_path, &self.path(rows, robot)).await,
+            Output::Weights(names, values) => {
+                let message = std_msgs::Float64MultiArray {
+                    layout: std_msgs::MultiArrayLayout {
+                        dim: names
+                            .iter()
+                            .map(|n| std_msgs::MultiArrayDimension {
+                                label: n.clone(),
+                                size: 1,
+                                stride: 1,
+                            })
+                            .collect(),
+                        data_offset: 0,
+                    },
+                    data: values.clone(),
+                };
+                publish(&self.weights, &message).await
+            }
+        }
+    }
+
+    async fn health(&self) -> Health {
+        let check = format!("{}_check", self.name);
+        let Ok(master) = MasterClient::new(&self.master_uri, &self.client_uri, check).await else {
+            return Health::MasterUnreachable;
+        };
+        match master.lookup_node(&self.name).await {
+            Ok(uri) if uri == self.client_uri => Health::Ok,
+            _ => Health::Forgotten,
+        }
+    }
+}
+
+impl Ros1 {
+    /// The node's handle (for tests and tools that publish beside the bridge).
+    pub fn node(&self) -> &NodeHandle {
+        &self.node
+    }
+}

@@ -1,0 +1,52 @@
+//! The bridge's link to the arm, behind one trait: ROS 1 today ([`crate::ros1::Ros1`]); a
+//! ROS 2 or other transport is one more implementation of [`Transport`].
+
+use std::future::Future;
+
+use amend_robot::Robot;
+use tokio::sync::mpsc;
+
+use crate::bridge::Output;
+use crate::config::BridgeConfig;
+use crate::error::Result;
+use crate::messages::sensor_msgs::JointState;
+
+/// A message from the arm.
+#[derive(Debug, Clone)]
+pub enum Incoming {
+    /// A joint state, unchecked.
+    JointState(JointState),
+    /// Joint torques (N m), unchecked.
+    Torques(Vec<f64>),
+    /// A message that could not be read, and why.
+    Unreadable(String),
+}
+
+/// The state of the link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Health {
+    /// Registered with a live master.
+    Ok,
+    /// The master does not answer (peers already connected still talk).
+    MasterUnreachable,
+    /// The master answers but does not know this node (it restarted): reconnect.
+    Forgotten,
+}
+
+/// A link to the arm: incoming messages go to the channel given to `connect`.
+pub trait Transport: Sized + Send + Sync + 'static {
+    /// Connects (registers the node, subscribes, advertises).
+    fn connect(
+        config: &BridgeConfig,
+        incoming: mpsc::Sender<Incoming>,
+    ) -> impl Future<Output = Result<Self>> + Send;
+
+    /// Sends a joint velocity command, rad/s per joint.
+    fn send_velocity(&self, velocity: &[f64]) -> impl Future<Output = Result<()>> + Send;
+
+    /// Publishes one of the bridge's outputs (`robot` for the tip paths).
+    fn publish(&self, output: &Output, robot: &Robot) -> impl Future<Output = Result<()>> + Send;
+
+    /// Whether the link still stands.
+    fn health(&self) -> impl Future<Output = Health> + Send;
+}

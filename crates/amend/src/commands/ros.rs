@@ -1,0 +1,182 @@
+//! `amend ros`: the bridge to a real (or simulated) arm over ROS 1.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use amend_ros::ros1::Ros1;
+use amend_ros::{BridgeConfig, Event};
+use anyhow::{Context, Result};
+
+/// Learn from physical corrections of an arm over ROS 1 (kinova-ros's JACO2 by default).
+///
+/// Connects to the ROS master (ROS_MASTER_URI, or ros.master_uri in --config), reads the arm's
+/// joint states, plans with the current weights, and streams the plan to the arm as
+/// kinova-ros's joint velocities (and as a trajectory_msgs/JointTrajectory). Push the arm away
+/// from its plan and let go: the bridge takes where you left it as a correction of the
+/// waypoint nearest in time, learns (extrapolate, update, replan) and continues on the new plan
+/// from there. It publishes the plan, the extrapolated trajectory and the goal for RViz, and
+/// records everything in the studio's database (--db; `amend study export` reads it).
+///
+/// Before it moves the arm it waits for a valid joint state; it refuses states with unknown
+/// joint names, NaNs or stale stamps, stops the arm (zero velocity) when states stop coming,
+/// caps every command at the URDF's velocity and position limits, and on Ctrl-C tells the arm
+/// to hold still. Every setting is in one TOML file: --print-config prints the defaults (those
+/// of kinova-ros's j2s7s300 driver). docs/ROS.md says how to run it on a JACO2.
+///
+/// Examples:
+///   amend ros --print-config > bridge.toml       # every setting, with its default
+///   amend ros                                    # the JACO2 on ROS_MASTER_URI, study-conflict
+///   amend ros --config bridge.toml --participant P07 --db study.sqlite
+///   amend ros --runs 3 --json                    # three runs, one JSON object per event
+#[derive(Debug, clap::Args)]
+#[command(verbatim_doc_comment)]
+pub struct Args {
+    /// The bridge's settings (TOML; every field optional, see --print-config).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+
+    /// Print the settings (the defaults, or --config's) as TOML and exit.
+    #[arg(long)]
+    print_config: bool,
+
+    /// The ROS master's URI (overrides the config and ROS_MASTER_URI).
+    #[arg(long, value_name = "URI")]
+    master: Option<String>,
+
+    /// The study database (overrides log.db; "" records nothing).
+    #[arg(long, value_name = "FILE")]
+    db: Option<String>,
+
+    /// The participant's label in the database (overrides log.participant).
+    #[arg(long, value_name = "LABEL")]
+    participant: Option<String>,
+
+    /// Runs from start to goal, then stop (overrides arm.runs; 0: until Ctrl-C).
+    #[arg(long, value_name = "N")]
+    runs: Option<usize>,
+
+    /// One JSON object per event on stdout (`{"event": "learned", ...}`) instead of lines.
+    #[arg(long)]
+    json: bool,
+}
+
+/// One line for a person.
+fn line(event: &Event) -> String {
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:.4}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match event {
+        Event::Ready {
+            features,
+            norm,
+            session,
+        } => format!(
+            "ready: learning {} under {norm}{}",
+            features.join(", "),
+            session.map_or(String::new(), |s| format!(", recording session {s}"))
+        ),
+        Event::WaitingForMaster { master, reason } => {
+            format!("waiting for the ROS master at {master} ({reason})")
+        }
+        Event::Connected { master } => format!("connected to the ROS master at {master}"),
+        Event::MasterLost => "the ROS master does not answer; connected peers still talk".into(),
+        Event::MasterBack { reregistered } => format!(
+            "the ROS master answers again{}",
+            if *reregistered {
+                " (restarted: registered anew)"
+            } else {
+                ""
+            }
+        ),
+        Event::SendFailed { reason } => format!("warning: {reason}"),
+        Event::Stopped { corrections } => {
+            format!("stopped: the arm holds still; {corrections} corrections learned")
+        }
+        Event::FirstState { q } => format!("first joint state: [{}]", list(q)),
+        Event::Refused { reason, count } => {
+            format!("refused {count} joint state(s): {reason}; nothing commanded from them")
+        }
+        Event::Stale { seconds } => format!(
+            "no valid joint state for {seconds:.2} s: stopping the arm until they come back"
+        ),
+        Event::Resumed => "joint states again: continuing from where the arm is".into(),
+        Event::Executing { run, corrections } => {
+            format!("run {run}: executing the plan ({corrections} corrections so far)")
+        }
+        Event::PushBegan {
+            plan_time,
+            waypoint,
+        } => format!("push at plan time {plan_time:.2} s (waypoint {waypoint}): yielding"),
+        Event::Released { waypoint, q } => {
+            format!("released: waypoint {waypoint} to [{}]", list(q))
+        }
+        Event::Learned(l) => format!(
+            "learned from correction {} (waypoint {}): weights [{}] -> [{}]; replanned ({}, {:.0} ms)",
+            l.iteration,
+            l.waypoint,
+            list(&l.weights_before),
+            list(&l.weights),
+            l.status,
+            l.plan_ms
+        ),
+        Event::NotLearned { reason } => format!("not learned: {reason}"),
+        Event::AtGoal { run } => format!("run {run}: at the goal"),
+        Event::Limited { reason } => format!("safety: {reason}"),
+        Event::TrajectoryRefused { reason } => {
+            format!("safety: trajectory not sent: {reason}")
+        }
+        Event::Finished { corrections } => {
+            format!("every run done: {corrections} corrections learned")
+        }
+    }
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<()> {
+    let mut config = match &args.config {
+        Some(path) => BridgeConfig::load(path)?,
+        None => BridgeConfig::default(),
+    };
+    if let Some(master) = args.master {
+        config.ros.master_uri = master;
+    }
+    if let Some(db) = args.db {
+        config.log.db = db;
+    }
+    if let Some(participant) = args.participant {
+        config.log.participant = participant;
+    }
+    if let Some(runs) = args.runs {
+        config.arm.runs = runs;
+    }
+    config
+        .check()
+        .map_err(|m| anyhow::anyhow!("the settings: {m}"))?;
+    if args.print_config {
+        return super::print_all(&config.to_toml());
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")?;
+    let json = args.json;
+    let summary = runtime.block_on(amend_ros::run::<Ros1>(
+        config,
+        super::studio::shutdown_signal(),
+        |event| {
+            let mut out = std::io::stdout().lock();
+            let text = if json {
+                serde_json::to_string(event).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+            } else {
+                format!("amend ros: {}", line(event))
+            };
+            let _ = writeln!(out, "{text}");
+            let _ = out.flush();
+        },
+    ))?;
+    let _ = summary;
+    Ok(())
+}
