@@ -15,7 +15,7 @@ use serde::Serialize;
 use crate::config::BridgeConfig;
 use crate::detect::{Detection, Detector, Reading};
 use crate::motion::Motion;
-use crate::safety::{JointReading, Limits};
+use crate::safety::{JointReading, Limits, Refusal};
 use crate::teacher::{Learned, Teacher};
 
 /// How long the arm rests at the start before each run, measuring the torques' bias (s).
@@ -75,8 +75,11 @@ pub enum Event {
         /// The arm's configuration.
         q: Vec<f64>,
     },
-    /// A joint state refused, and why (at most one line per second of refusals).
+    /// A joint state refused, and why: at once for the first of a kind, then at most one
+    /// line per second while that kind goes on.
     Refused {
+        /// The kind of fault (`names`, `position`, `stamp`, ...).
+        kind: String,
         /// What is wrong with it.
         reason: String,
         /// Refusals since the last line.
@@ -206,7 +209,7 @@ pub struct Bridge {
     stale: bool,
     stale_at: f64,
     run: usize,
-    refused: (usize, f64),
+    refused: (usize, f64, &'static str),
     limited: bool,
     events: Vec<Event>,
     outputs: Vec<Output>,
@@ -244,7 +247,7 @@ impl Bridge {
             stale: false,
             stale_at: 0.0,
             run: 0,
-            refused: (0, f64::NEG_INFINITY),
+            refused: (0, f64::NEG_INFINITY, ""),
             limited: false,
             events: Vec::new(),
             outputs: Vec::new(),
@@ -305,17 +308,18 @@ impl Bridge {
 
     /// A joint state checked by [`crate::safety::read_joint_state`] (`Ok`) or refused by it
     /// (`Err`), received at wall time `now`.
-    pub fn on_joint_state(&mut self, now: f64, reading: Result<JointReading, String>) {
+    pub fn on_joint_state(&mut self, now: f64, reading: Result<JointReading, Refusal>) {
         let reading = match reading {
             Ok(r) => r,
-            Err(reason) => {
+            Err(refusal) => {
                 self.refused.0 += 1;
-                if now - self.refused.1 >= 1.0 {
+                if refusal.kind != self.refused.2 || now - self.refused.1 >= 1.0 {
                     self.events.push(Event::Refused {
-                        reason,
+                        kind: refusal.kind.to_string(),
+                        reason: refusal.reason,
                         count: self.refused.0,
                     });
-                    self.refused = (0, now);
+                    self.refused = (0, now, refusal.kind);
                 }
                 return;
             }

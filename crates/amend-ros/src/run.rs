@@ -10,7 +10,7 @@ use tokio::time::MissedTickBehavior;
 use crate::bridge::{Bridge, Event};
 use crate::config::BridgeConfig;
 use crate::error::{BridgeError, Result};
-use crate::safety::read_joint_state;
+use crate::safety::{Refusal, read_joint_state};
 use crate::teacher::{Learned, Teacher};
 use crate::transport::{Health, Incoming, Transport};
 
@@ -103,7 +103,10 @@ pub async fn run<T: Transport>(
                         bridge.on_joint_state(now, read_joint_state(&m, &names, now, max_age))
                     }
                     Incoming::Torques(t) => bridge.on_torques(t),
-                    Incoming::Unreadable(reason) => bridge.on_joint_state(now, Err(reason)),
+                    Incoming::Unreadable(reason) => bridge.on_joint_state(
+                        now,
+                        Err(Refusal { kind: "unreadable", reason }),
+                    ),
                 }
             }
             _ = ticker.tick() => {

@@ -24,6 +24,19 @@ pub struct JointReading {
     pub velocities: Option<Vec<f64>>,
 }
 
+/// Why a joint state was refused.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Refusal {
+    /// What kind of fault: `lengths`, `names`, `position`, `velocity`, `stamp`, `unreadable`.
+    pub kind: &'static str,
+    /// What is wrong, with the values.
+    pub reason: String,
+}
+
+fn refuse(kind: &'static str, reason: String) -> Refusal {
+    Refusal { kind, reason }
+}
+
 /// Seconds since the epoch of a ROS time.
 pub fn seconds(t: &roslibrust::codegen::integral_types::Time) -> f64 {
     f64::from(t.secs) + f64::from(t.nsecs) * 1e-9
@@ -35,12 +48,15 @@ pub fn read_joint_state(
     names: &[String],
     now: f64,
     max_age: f64,
-) -> Result<JointReading, String> {
+) -> Result<JointReading, Refusal> {
     if msg.position.len() != msg.name.len() {
-        return Err(format!(
-            "it has {} names and {} positions, expected one position per name",
-            msg.name.len(),
-            msg.position.len()
+        return Err(refuse(
+            "lengths",
+            format!(
+                "it has {} names and {} positions, expected one position per name",
+                msg.name.len(),
+                msg.position.len()
+            ),
         ));
     }
     let with_velocity = msg.velocity.len() == msg.name.len();
@@ -48,23 +64,28 @@ pub fn read_joint_state(
     let mut velocities = Vec::with_capacity(names.len());
     for name in names {
         let Some(i) = msg.name.iter().position(|n| n == name) else {
-            return Err(format!(
-                "it does not name joint {name:?} (it names {:?}; expected arm.joint_names {:?})",
-                msg.name, names
+            return Err(refuse(
+                "names",
+                format!(
+                    "it does not name joint {name:?} (it names {:?}; expected arm.joint_names {:?})",
+                    msg.name, names
+                ),
             ));
         };
         let q = msg.position[i];
         if !q.is_finite() {
-            return Err(format!(
-                "joint {name:?} has position {q}, expected a finite number"
+            return Err(refuse(
+                "position",
+                format!("joint {name:?} has position {q}, expected a finite number"),
             ));
         }
         positions.push(q);
         if with_velocity {
             let v = msg.velocity[i];
             if !v.is_finite() {
-                return Err(format!(
-                    "joint {name:?} has velocity {v}, expected a finite number"
+                return Err(refuse(
+                    "velocity",
+                    format!("joint {name:?} has velocity {v}, expected a finite number"),
                 ));
             }
             velocities.push(v);
@@ -74,8 +95,11 @@ pub fn read_joint_state(
     let age = now - stamp;
     // NaN ages (a NaN stamp cannot occur, but a NaN clock could) are refused too.
     if age.is_nan() || age.abs() > max_age {
-        return Err(format!(
-            "its stamp {stamp:.3} is {age:.3} s from now, expected within {max_age} s (safety.max_age)"
+        return Err(refuse(
+            "stamp",
+            format!(
+                "its stamp {stamp:.3} is {age:.3} s from now, expected within {max_age} s (safety.max_age)"
+            ),
         ));
     }
     Ok(JointReading {
@@ -236,24 +260,32 @@ mod tests {
             (
                 state(&["a", "c"], vec![1.0, 2.0], 100.0),
                 "does not name joint \"b\"",
+                "names",
             ),
             (
                 state(&["a", "b"], vec![1.0, f64::NAN], 100.0),
                 "position NaN",
+                "position",
             ),
             (
                 state(&["a", "b"], vec![1.0], 100.0),
                 "2 names and 1 positions",
+                "lengths",
             ),
             (
                 state(&["a", "b"], vec![1.0, 2.0], 90.0),
                 "10.000 s from now",
+                "stamp",
             ),
-            (state(&["a", "b"], vec![1.0, 2.0], 0.0), "s from now"),
+            (
+                state(&["a", "b"], vec![1.0, 2.0], 0.0),
+                "s from now",
+                "stamp",
+            ),
         ];
-        for (msg, needle) in cases {
+        for (msg, needle, kind) in cases {
             let err = read_joint_state(&msg, &names(), 100.0, 0.5).unwrap_err();
-            assert!(err.contains(needle), "{err}");
+            assert!(err.reason.contains(needle) && err.kind == kind, "{err:?}");
         }
     }
 

@@ -96,7 +96,7 @@ fn line(event: &Event) -> String {
             format!("stopped: the arm holds still; {corrections} corrections learned")
         }
         Event::FirstState { q } => format!("first joint state: [{}]", list(q)),
-        Event::Refused { reason, count } => {
+        Event::Refused { reason, count, .. } => {
             format!("refused {count} joint state(s): {reason}; nothing commanded from them")
         }
         Event::Stale { seconds } => format!(

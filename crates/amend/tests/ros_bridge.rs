@@ -1,0 +1,588 @@
+//! `amend ros` against a real ROS 1 master (Debian's `rosmaster`) and a simulated JACO2
+//! driver node (crates/amend-ros/tests/sim_driver.py, rospy, kinova-ros's topics and units).
+//!
+//! The test starts the driver with bad joint states (wrong names) and checks that nothing is
+//! commanded; clears them; teaches the bridge with three pushes; checks that the weights are
+//! those `amend_learn::step` (the step `amend sim` runs) gives for the same corrections, that the
+//! plan the arm is sent changes, that NaN and stale states are refused, that the bridge
+//! survives the driver's restart and the master's restart, that Ctrl-C leaves the arm told to
+//! hold still, and that the database holds every event and `amend study export` reads it.
+//!
+//! Needs Debian's ROS 1 (`rosmaster`, `/usr/bin/python3` with rospy and sensor_msgs);
+//! `scripts/test` (and so `.ci/run`) installs them when missing. Set AMEND_ROS=0 to skip it.
+
+use std::io::{BufRead, BufReader};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use amend_core::{Correction, LearnerSpec, Norm};
+use amend_learn::{SceneTask, Task};
+use amend_plan::TaskSettings;
+use amend_robot::{Robot, Scene};
+use amend_ros::messages::{std_msgs, trajectory_msgs};
+use roslibrust::ros1::{NodeHandle, Publisher};
+use serde_json::Value;
+
+/// A child process, killed when the test lets go of it.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn signal(child: &Child, name: &str) {
+    let status = Command::new("kill")
+        .args([format!("-{name}"), child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(status.success(), "kill -{name} failed");
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+fn start_master(port: u16) -> Proc {
+    let child = Command::new("rosmaster")
+        .args(["--core", "-p", &port.to_string()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("rosmaster starts (Debian's python3-rosmaster; scripts/test installs it)");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            Instant::now() < deadline,
+            "rosmaster did not listen on {port}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    Proc(child)
+}
+
+fn ros_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../amend-ros")
+}
+
+fn start_driver(master: &str, q: &[f64], status: &Path, fault: Option<&str>) -> Proc {
+    let _ = std::fs::remove_file(status);
+    let initial: Vec<String> = q.iter().map(|x| format!("{x:.17}")).collect();
+    let mut command = Command::new("/usr/bin/python3");
+    command
+        .arg(ros_dir().join("tests/sim_driver.py"))
+        .arg("--msg-dir")
+        .arg(ros_dir().join("msg"))
+        .arg(format!("--initial={}", initial.join(",")))
+        .arg("--status")
+        .arg(status)
+        .env("ROS_MASTER_URI", master)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    if let Some(f) = fault {
+        command.arg(format!("--fault={f}"));
+    }
+    let child = command.spawn().expect("the simulated driver starts");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !status.exists() {
+        assert!(
+            Instant::now() < deadline,
+            "the simulated driver did not start"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    Proc(child)
+}
+
+fn status(path: &Path) -> Value {
+    for _ in 0..50 {
+        if let Ok(text) = std::fs::read_to_string(path)
+            && let Ok(v) = serde_json::from_str(&text)
+        {
+            return v;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("cannot read the driver's status {}", path.display());
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    serde_json::from_value(v.clone()).expect("a list of numbers")
+}
+
+fn rows(v: &Value) -> Vec<Vec<f64>> {
+    serde_json::from_value(v.clone()).expect("a list of rows of numbers")
+}
+
+fn largest_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+        .fold(0.0, f64::max)
+}
+
+/// The bridge, with its JSON events read as they come.
+struct Bridge {
+    proc: Proc,
+    events: mpsc::Receiver<Value>,
+    seen: Vec<Value>,
+}
+
+impl Bridge {
+    fn start(config: &Path) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_amend"))
+            .args(["ros", "--json", "--config"])
+            .arg(config)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("amend ros starts");
+        let out = child.stdout.take().expect("piped");
+        let (tx, events) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(out).lines().map_while(Result::ok) {
+                let value: Value = serde_json::from_str(&line)
+                    .unwrap_or_else(|e| panic!("not a JSON event: {line}: {e}"));
+                if tx.send(value).is_err() {
+                    break;
+                }
+            }
+        });
+        Self {
+            proc: Proc(child),
+            events,
+            seen: Vec::new(),
+        }
+    }
+
+    /// The next event named `name` (after those already returned), within `seconds`.
+    fn wait(&mut self, name: &str, seconds: f64) -> Value {
+        let deadline = Instant::now() + Duration::from_secs_f64(seconds);
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.events.recv_timeout(left) {
+                Ok(event) => {
+                    self.seen.push(event.clone());
+                    if event["event"] == name {
+                        return event;
+                    }
+                }
+                Err(_) => panic!(
+                    "no {name:?} event within {seconds} s; the bridge said:\n{}",
+                    self.seen
+                        .iter()
+                        .map(Value::to_string)
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                ),
+            }
+        }
+    }
+
+    /// Every event so far, without waiting.
+    fn drain(&mut self) -> &[Value] {
+        while let Ok(event) = self.events.try_recv() {
+            self.seen.push(event);
+        }
+        &self.seen
+    }
+}
+
+/// A node of the test's own, that plays the person: pushes the arm and injects faults.
+struct Person {
+    runtime: tokio::runtime::Runtime,
+    _node: NodeHandle,
+    push: Publisher<std_msgs::Float64MultiArray>,
+    fault: Publisher<std_msgs::String>,
+    trajectories: mpsc::Receiver<trajectory_msgs::JointTrajectory>,
+}
+
+impl Person {
+    fn new(master: &str, name: &str) -> Self {
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .expect("a runtime");
+        let (node, push, fault, trajectories) = runtime.block_on(async {
+            let node = NodeHandle::new(master, name)
+                .await
+                .expect("the test's node");
+            let push = node
+                .advertise::<std_msgs::Float64MultiArray>("/sim/push", 10, false)
+                .await
+                .expect("advertise /sim/push");
+            let fault = node
+                .advertise::<std_msgs::String>("/sim/fault", 10, false)
+                .await
+                .expect("advertise /sim/fault");
+            let mut sub = node
+                .subscribe::<trajectory_msgs::JointTrajectory>("/amend/joint_trajectory", 10)
+                .await
+                .expect("subscribe to the bridge's trajectory");
+            let (tx, rx) = mpsc::channel();
+            tokio::spawn(async move {
+                while let Some(Ok(m)) = sub.next().await {
+                    if tx.send(m).is_err() {
+                        break;
+                    }
+                }
+            });
+            (node, push, fault, rx)
+        });
+        let person = Self {
+            runtime,
+            _node: node,
+            push,
+            fault,
+            trajectories,
+        };
+        // A message published before the driver has connected is lost: wait for it (and a
+        // moment more, for the connection's header exchange).
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while !(person.push.has_connected_clients() && person.fault.has_connected_clients()) {
+            assert!(
+                Instant::now() < deadline,
+                "the driver did not subscribe to the test's topics"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        std::thread::sleep(Duration::from_millis(500));
+        person
+    }
+
+    fn push(&self, offset: &[f64]) {
+        let message = std_msgs::Float64MultiArray {
+            layout: Default::default(),
+            data: offset.to_vec(),
+        };
+        self.runtime
+            .block_on(self.push.publish(&message))
+            .expect("publish a push");
+    }
+
+    fn fault(&self, what: &str) {
+        let message = std_msgs::String {
+            data: what.to_string(),
+        };
+        self.runtime
+            .block_on(self.fault.publish(&message))
+            .expect("publish a fault");
+    }
+
+    fn latest_trajectory(&self) -> Option<trajectory_msgs::JointTrajectory> {
+        self.trajectories.try_iter().last()
+    }
+}
+
+fn study_conflict_start() -> Vec<f64> {
+    let robot = Robot::jaco2();
+    let scene = Scene::from_toml_str(
+        amend_learn::builtin_scene("study-conflict").expect("built in"),
+        &robot,
+    )
+    .expect("the scene loads");
+    scene.start().to_vec()
+}
+
+/// What the same corrections teach through `amend_learn::step`, as `amend sim` runs it.
+fn replay(corrections: &[(usize, Vec<f64>)]) -> (Vec<Vec<f64>>, Vec<Vec<Vec<f64>>>) {
+    let robot = std::sync::Arc::new(Robot::jaco2());
+    let scene = Scene::from_toml_str(
+        amend_learn::builtin_scene("study-conflict").expect("built in"),
+        &robot,
+    )
+    .expect("the scene loads");
+    let task = SceneTask::from_preferences(robot, scene, TaskSettings::default(), 21, 6)
+        .expect("the task")
+        .task;
+    let features = task.feature_names().len();
+    let mut learner = "gradient"
+        .parse::<LearnerSpec>()
+        .unwrap()
+        .build(features, 100.0, &vec![0.0; features])
+        .unwrap();
+    let norm: Norm = "velocity".parse().unwrap();
+    let mut plan = task.plan(&vec![0.0; features], None).trajectory;
+    let mut weights = Vec::new();
+    let mut plans = Vec::new();
+    for (waypoint, q) in corrections {
+        let step = amend_learn::step(
+            &task,
+            &plan,
+            &[Correction::new(*waypoint, q.clone())],
+            &norm,
+            learner.as_mut(),
+        )
+        .expect("the step");
+        weights.push(step.weights.clone());
+        plan = step.plan.trajectory;
+        plans.push(plan.waypoints().map(<[f64]>::to_vec).collect());
+    }
+    (weights, plans)
+}
+
+#[test]
+fn the_bridge_learns_from_pushes_over_a_real_ros_master() {
+    if std::env::var("AMEND_ROS").as_deref() == Ok("0") {
+        eprintln!("the ROS test is skipped: AMEND_ROS=0");
+        return;
+    }
+    assert!(
+        Command::new("rosmaster")
+            .arg("--help")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok(),
+        "the ROS test needs Debian's ROS 1 (apt-get install python3-rosmaster python3-rospy python3-sensor-msgs; scripts/test does), or set AMEND_ROS=0 to skip it"
+    );
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let port = free_port();
+    let master = format!("http://127.0.0.1:{port}");
+    let db = dir.path().join("robot.sqlite");
+    let config = dir.path().join("bridge.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[ros]\nmaster_uri = \"{master}\"\nmaster_check = 0.5\n\n\
+             [arm]\nduration = 6.0\n\n\
+             [control]\npause = 0.5\n\n\
+             [log]\ndb = \"{}\"\nparticipant = \"ros-test\"\n",
+            db.display()
+        ),
+    )
+    .unwrap();
+    let status_file = dir.path().join("driver.json");
+    let start = study_conflict_start();
+
+    let mut master_proc = start_master(port);
+    let mut driver = start_driver(&master, &start, &status_file, Some("names"));
+    let mut bridge = Bridge::start(&config);
+    bridge.wait("connected", 60.0);
+
+    // Wrong joint names from the first message on: refused, and nothing is commanded.
+    let refused = bridge.wait("refused", 10.0);
+    let reason = refused["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("does not name joint \"j2s7s300_joint_1\""),
+        "{reason}"
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    assert_eq!(
+        status(&status_file)["commands"],
+        0,
+        "commanded from bad states"
+    );
+
+    let person = Person::new(&master, "/test_person");
+    // The first message on a fresh connection can be lost: clear until the bridge sees states.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !bridge.drain().iter().any(|e| e["event"] == "first-state") {
+        assert!(
+            Instant::now() < deadline,
+            "the driver never cleared its fault"
+        );
+        person.fault("clear");
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    bridge.wait("executing", 30.0);
+
+    // Three pushes, each during an execution, held, and let go.
+    let offsets = [
+        [0.0, -0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.25, 0.0, 0.0, 0.0],
+        [0.0, -0.15, 0.0, -0.15, 0.0, 0.0, 0.0],
+    ];
+    let mut learned = Vec::new();
+    let mut first_plan_trajectory = None;
+    for offset in &offsets {
+        std::thread::sleep(Duration::from_millis(700));
+        if learned.is_empty() {
+            first_plan_trajectory = person.latest_trajectory();
+        }
+        person.push(offset);
+        bridge.wait("push-began", 10.0);
+        std::thread::sleep(Duration::from_millis(1000));
+        person.push(&[]);
+        bridge.wait("released", 10.0);
+        let l = bridge.wait("learned", 60.0);
+        let waypoint = l["waypoint"].as_u64().unwrap() as usize;
+        learned.push(l);
+        // The next push must find the arm executing for a while: else wait for the next run.
+        if (20 - waypoint) as f64 * 6.0 / 20.0 < 2.5 {
+            bridge.wait("executing", 30.0);
+        }
+    }
+
+    // The weights move as amend_learn::step moves them for the same corrections.
+    let corrections: Vec<(usize, Vec<f64>)> = learned
+        .iter()
+        .map(|l| (l["waypoint"].as_u64().unwrap() as usize, numbers(&l["q"])))
+        .collect();
+    let (weights, plans) = replay(&corrections);
+    for (k, l) in learned.iter().enumerate() {
+        let w = numbers(&l["weights"]);
+        let error = w
+            .iter()
+            .zip(&weights[k])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            error < 1e-12,
+            "correction {k}: {w:?} against {:?}",
+            weights[k]
+        );
+        assert!(largest_difference(&rows(&l["plan"]), &plans[k]) < 1e-12);
+    }
+    assert!(
+        numbers(&learned[0]["weights"])
+            .iter()
+            .any(|w| w.abs() > 1e-6),
+        "the first push taught nothing"
+    );
+
+    // The plan the arm is sent changed: the trajectory after the last correction follows the
+    // learned plan, not the first one.
+    let last_plan = rows(&learned[2]["plan"]);
+    let first_plan = first_plan_trajectory.as_ref().map(|t| {
+        t.points
+            .iter()
+            .map(|p| p.positions.clone())
+            .collect::<Vec<_>>()
+    });
+    let sent = person
+        .latest_trajectory()
+        .expect("the bridge sent a trajectory after learning");
+    let goal = sent.points.last().unwrap().positions.clone();
+    assert!(largest_difference(&[goal], &[last_plan.last().unwrap().clone()]) < 1e-9);
+    for point in sent.points.iter().skip(1) {
+        let nearest = last_plan
+            .iter()
+            .map(|row| largest_difference(&[point.positions.clone()], &[row.clone()]))
+            .fold(f64::INFINITY, f64::min);
+        assert!(nearest < 1e-9, "a point sent is not on the learned plan");
+    }
+    if let Some(first) = first_plan {
+        let moved = first
+            .iter()
+            .skip(1)
+            .map(|p| {
+                last_plan
+                    .iter()
+                    .map(|row| largest_difference(&[p.clone()], &[row.clone()]))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(0.0, f64::max);
+        assert!(moved > 1e-3, "the plan sent did not change ({moved})");
+    }
+
+    // Bad states mid-run: refused with the reason.
+    for (fault, needle) in [("nan", "position NaN"), ("stale", "s from now")] {
+        bridge.drain();
+        let before = bridge.seen.len();
+        person.fault(fault);
+        let deadline = Instant::now() + Duration::from_secs(10);
+        loop {
+            let found = bridge.drain()[before..].iter().any(|e| {
+                e["event"] == "refused" && e["reason"].as_str().unwrap_or("").contains(needle)
+            });
+            if found {
+                break;
+            }
+            assert!(Instant::now() < deadline, "no refusal of a {fault} state");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    // The driver restarts: the bridge stops the arm, then continues.
+    let q = numbers(&status(&status_file)["q"]);
+    bridge.drain();
+    drop(driver);
+    bridge.wait("stale", 10.0);
+    driver = start_driver(&master, &q, &status_file, None);
+    bridge.wait("resumed", 20.0);
+    std::thread::sleep(Duration::from_secs(1));
+    assert!(
+        status(&status_file)["commands"].as_u64().unwrap() > 0,
+        "no command after the driver's restart"
+    );
+
+    // The master restarts: the bridge registers anew, and a driver started after it (which
+    // finds the bridge only through the new master) is commanded.
+    drop(person);
+    drop(master_proc);
+    bridge.wait("master-lost", 10.0);
+    master_proc = start_master(port);
+    let back = bridge.wait("master-back", 20.0);
+    assert_eq!(back["reregistered"], true);
+    let q = numbers(&status(&status_file)["q"]);
+    std::thread::sleep(Duration::from_secs(1));
+    bridge.drain();
+    drop(driver);
+    bridge.wait("stale", 10.0);
+    driver = start_driver(&master, &q, &status_file, None);
+    bridge.wait("resumed", 20.0);
+    std::thread::sleep(Duration::from_secs(1));
+    assert!(
+        status(&status_file)["commands"].as_u64().unwrap() > 0,
+        "no command to a driver started after the master's restart"
+    );
+
+    // Ctrl-C: the arm is told to hold still, the session closed.
+    signal(&bridge.proc.0, "INT");
+    let stopped = bridge.wait("stopped", 20.0);
+    assert_eq!(stopped["corrections"], 3);
+    let exit = bridge.proc.0.wait().expect("the bridge exits");
+    assert!(exit.success(), "amend ros exited with {exit}");
+    std::thread::sleep(Duration::from_millis(300));
+    let last = numbers(&status(&status_file)["last_command"]);
+    assert!(last.iter().all(|v| *v == 0.0), "last command {last:?}");
+    drop(driver);
+    drop(master_proc);
+
+    // The database holds every event, and the studio's export reads it.
+    let conn = rusqlite::Connection::open(&db).unwrap();
+    let count = |sql: &str| -> i64 { conn.query_row(sql, [], |r| r.get(0)).unwrap() };
+    assert_eq!(
+        count(
+            "SELECT count(*) FROM sessions WHERE participant = 'ros-test' AND finished_at IS NOT NULL"
+        ),
+        1
+    );
+    assert_eq!(count("SELECT count(*) FROM corrections"), 3);
+    assert_eq!(count("SELECT count(*) FROM plans"), 4);
+    let stored: Vec<(i64, String)> = conn
+        .prepare("SELECT waypoint, weights_after FROM corrections ORDER BY iteration")
+        .unwrap()
+        .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    for (k, (waypoint, w)) in stored.iter().enumerate() {
+        assert_eq!(*waypoint as usize, corrections[k].0);
+        let w: Vec<f64> = serde_json::from_str(w).unwrap();
+        assert_eq!(w, numbers(&learned[k]["weights"]));
+    }
+    let export = Command::new(env!("CARGO_BIN_EXE_amend"))
+        .args(["study", "export", "--db"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert!(export.status.success());
+    let csv = String::from_utf8(export.stdout).unwrap();
+    let waypoints = csv
+        .lines()
+        .filter(|l| l.starts_with("ros-test,") && l.contains(",corrected_waypoint,"))
+        .count();
+    assert_eq!(waypoints, 3, "{csv}");
+}
