@@ -130,6 +130,13 @@ fn largest_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f64::max)
+}
+
 /// The bridge, with its JSON events read as they come.
 struct Bridge {
     proc: Proc,
@@ -464,11 +471,11 @@ fn the_bridge_learns_from_pushes_over_a_real_ros_master() {
         .latest_trajectory()
         .expect("the bridge sent a trajectory after learning");
     let goal = sent.points.last().unwrap().positions.clone();
-    assert!(largest_difference(&[goal], &[last_plan.last().unwrap().clone()]) < 1e-9);
+    assert!(distance(&goal, last_plan.last().unwrap()) < 1e-9);
     for point in sent.points.iter().skip(1) {
         let nearest = last_plan
             .iter()
-            .map(|row| largest_difference(&[point.positions.clone()], &[row.clone()]))
+            .map(|row| distance(&point.positions, row))
             .fold(f64::INFINITY, f64::min);
         assert!(nearest < 1e-9, "a point sent is not on the learned plan");
     }
@@ -479,7 +486,7 @@ fn the_bridge_learns_from_pushes_over_a_real_ros_master() {
             .map(|p| {
                 last_plan
                     .iter()
-                    .map(|row| largest_difference(&[p.clone()], &[row.clone()]))
+                    .map(|row| distance(p, row))
                     .fold(f64::INFINITY, f64::min)
             })
             .fold(0.0, f64::max);
