@@ -201,10 +201,8 @@ fn a_simulated_arm_is_taught_by_a_push() {
         .fold(0.0, f64::max);
     assert!(moved > 1e-3, "the plan did not change");
 
-    // The arm continues on the new plan: within a second of the blend it tracks it.
-    world.run_for(2.5);
-
     // States stop: the arm is stopped; they come back: it continues.
+    world.run_for(0.5);
     world.publishing = false;
     let mut zeros = 0;
     for _ in 0..80 {
@@ -224,9 +222,36 @@ fn a_simulated_arm_is_taught_by_a_push() {
     world.publishing = true;
     world.until(1.0, |e| matches!(e, Event::Resumed));
 
-    // The run ends at the new plan's goal, and the bridge is done.
-    world.until(20.0, |e| matches!(e, Event::AtGoal { run: 1 }));
-    let goal = learned.plan.last().unwrap();
+    // The arm continues on the new plan to its goal: it passes by every later waypoint of it
+    // once the gap to the plan has closed (over the blend, here at most 1.3 s: from eight
+    // waypoints, 2.4 s, on).
+    let mut path = Vec::new();
+    let start = world.events.len();
+    while !world.events[start..]
+        .iter()
+        .any(|e| matches!(e, Event::AtGoal { run: 1 }))
+    {
+        assert!(path.len() < 3000, "the run did not reach its goal in 30 s");
+        world.step();
+        path.push(world.q.clone());
+    }
+    let last = learned.plan.len() - 1;
+    for (k, row) in learned.plan.iter().enumerate().skip(waypoint + 8) {
+        let nearest = path
+            .iter()
+            .map(|q| {
+                q.iter()
+                    .zip(row)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            nearest < 0.02,
+            "the arm passed {nearest} rad from waypoint {k} of the new plan"
+        );
+    }
+    let goal = &learned.plan[last];
     assert!(world.q.iter().zip(goal).all(|(a, b)| (a - b).abs() < 0.02));
     world.until(2.0, |e| matches!(e, Event::Finished { corrections: 1 }));
     assert!(world.bridge.finished());
