@@ -6,15 +6,16 @@
 //! CI runs a few kills of each (`AMEND_CRASH_KILLS`, default 5); docs/RELIABILITY.md records
 //! the full campaign (`AMEND_CRASH_KILLS=20`).
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde_json::{Value, json};
+use serde_json::json;
+
+mod common;
+use common::http::{RunningStudio, request};
 
 fn kills() -> usize {
     std::env::var("AMEND_CRASH_KILLS")
@@ -110,58 +111,6 @@ fn a_sweep_killed_at_random_instants_resumes_to_the_same_results() {
     );
 }
 
-/// One HTTP/1.1 request on a fresh connection: the status and the JSON body (Null if none).
-fn request(
-    port: u16,
-    method: &str,
-    path: &str,
-    body: Option<&Value>,
-) -> std::io::Result<(u16, Value)> {
-    let mut stream = TcpStream::connect(("127.0.0.1", port))?;
-    stream.set_read_timeout(Some(Duration::from_secs(30)))?;
-    let body = body.map(Value::to_string).unwrap_or_default();
-    write!(
-        stream,
-        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
-        body.len()
-    )?;
-    let mut text = String::new();
-    stream.read_to_string(&mut text)?;
-    let status: u16 = text
-        .split(' ')
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .ok_or_else(|| std::io::Error::other(format!("no status line in {text:?}")))?;
-    let json = text
-        .split_once("\r\n\r\n")
-        .map(|(_, b)| serde_json::from_str(b).unwrap_or(Value::Null))
-        .unwrap_or(Value::Null);
-    Ok((status, json))
-}
-
-fn start_studio(db: &Path) -> (Child, u16) {
-    let mut child = amend()
-        .args(["studio", "--port", "0", "--db"])
-        .arg(db)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    let mut first = String::new();
-    out.read_line(&mut first).unwrap();
-    // Keep reading: a closed pipe would fail the server's next line.
-    std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
-    let port = first
-        .trim()
-        .trim_end_matches('/')
-        .rsplit(':')
-        .next()
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("no address in {first:?}"));
-    (child, port)
-}
-
 #[derive(Default)]
 struct Acknowledged {
     previews: Vec<i64>,
@@ -206,7 +155,8 @@ fn the_studio_killed_during_writes_keeps_everything_it_acknowledged() {
     let mut ack = Acknowledged::default();
     let mut tokens: Vec<String> = Vec::new();
     for _ in 0..kills() {
-        let (mut server, port) = start_studio(&db);
+        let mut server = RunningStudio::start(&db);
+        let port = server.port;
         // A new session each round, and the previous one resumed.
         let (status, created) = request(
             port,
@@ -230,7 +180,7 @@ fn the_studio_killed_during_writes_keeps_everything_it_acknowledged() {
             })
             .collect();
         std::thread::sleep(Duration::from_secs_f64(delay));
-        sigkill(&mut server);
+        server.kill();
         for h in handles {
             let got = h.join().unwrap();
             ack.previews.extend(got.previews);
@@ -268,12 +218,13 @@ fn the_studio_killed_during_writes_keeps_everything_it_acknowledged() {
         "no correction was acknowledged"
     );
     // The database still opens in the studio, and every session resumes.
-    let (mut server, port) = start_studio(&db);
+    let server = RunningStudio::start(&db);
     for token in &tokens {
-        let (status, _) = request(port, "GET", &format!("/api/sessions/{token}"), None).unwrap();
+        let (status, _) =
+            request(server.port, "GET", &format!("/api/sessions/{token}"), None).unwrap();
         assert_eq!(status, 200, "session {token} does not resume");
     }
-    sigkill(&mut server);
+    drop(server);
     eprintln!(
         "studio campaign: {} kills; {} previews and {} corrections acknowledged, all in the database; integrity ok",
         kills(),

@@ -19,89 +19,8 @@ use amend_core::{
 use amend_robot::{JACO2_BASE, JACO2_TIP, JACO2_URDF, Robot, Scene};
 use proptest::prelude::*;
 
-#[derive(Debug, Clone)]
-enum Mutation {
-    Overwrite(usize, u8),
-    Delete(usize, usize),
-    Duplicate(usize, usize),
-    Insert(usize, usize),
-    Truncate(usize),
-}
-
-/// Values and punctuation that parsers of numbers, TOML, JSON, XML and CSV get wrong.
-const TOKENS: &[&str] = &[
-    "NaN",
-    "nan",
-    "inf",
-    "-inf",
-    "1e999",
-    "-1e308",
-    "5e-324",
-    "0",
-    "-0",
-    "-1",
-    "18446744073709551616",
-    "[]",
-    "{}",
-    "[[",
-    "]]",
-    "\"",
-    "'",
-    "=",
-    ",",
-    ":",
-    "\n",
-    "\n[x]\n",
-    "<",
-    "/>",
-    "<joint>",
-    "</robot>",
-    "&amp;",
-    "\u{0}",
-    "é",
-    "true",
-    "null",
-    "#",
-    "\\",
-];
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    prop_oneof![
-        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Overwrite(i, b)),
-        (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Delete(i, n)),
-        (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Duplicate(i, n)),
-        (any::<usize>(), 0..TOKENS.len()).prop_map(|(i, t)| Mutation::Insert(i, t)),
-        any::<usize>().prop_map(Mutation::Truncate),
-    ]
-}
-
-fn mutate(seed: &str, mutations: &[Mutation]) -> String {
-    let mut bytes = seed.as_bytes().to_vec();
-    for m in mutations {
-        let len = bytes.len().max(1);
-        match *m {
-            Mutation::Overwrite(i, b) if !bytes.is_empty() => bytes[i % len] = b,
-            Mutation::Delete(i, n) if !bytes.is_empty() => {
-                let start = i % len;
-                let end = (start + n).min(bytes.len());
-                bytes.drain(start..end);
-            }
-            Mutation::Duplicate(i, n) if !bytes.is_empty() => {
-                let start = i % len;
-                let end = (start + n).min(bytes.len());
-                let copy = bytes[start..end].to_vec();
-                bytes.splice(end..end, copy);
-            }
-            Mutation::Insert(i, t) => {
-                let at = i % (bytes.len() + 1);
-                bytes.splice(at..at, TOKENS[t].bytes());
-            }
-            Mutation::Truncate(i) => bytes.truncate(i % (bytes.len() + 1)),
-            _ => {}
-        }
-    }
-    String::from_utf8_lossy(&bytes).into_owned()
-}
+mod common;
+use common::mutation::case;
 
 /// A refusal must say something.
 fn said<E: std::fmt::Display>(result: Result<(), E>) -> Result<(), TestCaseError> {
@@ -110,11 +29,6 @@ fn said<E: std::fmt::Display>(result: Result<(), E>) -> Result<(), TestCaseError
         prop_assert!(!message.trim().is_empty(), "an error without a message");
     }
     Ok(())
-}
-
-fn case(seeds: &'static [&'static str]) -> impl Strategy<Value = String> {
-    (0..seeds.len(), prop::collection::vec(mutation(), 1..8))
-        .prop_map(move |(s, ms)| mutate(seeds[s], &ms))
 }
 
 const SCENES: &[&str] = &[

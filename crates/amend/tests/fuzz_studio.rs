@@ -1,0 +1,203 @@
+//! Every JSON body the studio takes, fed mutated copies of valid bodies over a real socket
+//! (docs/RELIABILITY.md): the server never fails (no 500, no dropped connection), answers
+//! each input within a bound (a hang detector, not a timing), every refusal (4xx) is JSON
+//! with a message, and a refused request leaves the database exactly as it was.
+//!
+//! CI runs 256 cases per endpoint group; `PROPTEST_CASES=N` runs more, e.g.
+//! `PROPTEST_CASES=20000 cargo test --release -p amend --test fuzz_studio`.
+
+use std::time::{Duration, Instant};
+
+use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use serde_json::{Value, json};
+
+mod common;
+use common::http::{RunningStudio, request, request_raw};
+use common::mutation::case;
+
+/// No input may take longer than this to answer (the slowest valid one, a correction with
+/// a replan, takes milliseconds).
+const HANG: Duration = Duration::from_secs(10);
+
+/// Every table's rows, as text: equal before and after a refused request.
+fn snapshot(db: &std::path::Path) -> String {
+    let conn =
+        rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+            .expect("the database opens");
+    let tables: Vec<String> = conn
+        .prepare("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")
+        .unwrap()
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    let mut out = String::new();
+    for table in tables {
+        let mut stmt = conn.prepare(&format!("SELECT * FROM \"{table}\"")).unwrap();
+        let columns = stmt.column_count();
+        let mut rows = stmt.query([]).unwrap();
+        while let Some(row) = rows.next().unwrap() {
+            out.push_str(&table);
+            for c in 0..columns {
+                let v: rusqlite::types::Value = row.get(c).unwrap();
+                out.push_str(&format!("|{v:?}"));
+            }
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Checks that every seed is accepted as it is (so that the mutations start from valid
+/// bodies), then fuzzes `path` with them.
+fn fuzz_valid(
+    studio: &RunningStudio,
+    db: &std::path::Path,
+    path: &str,
+    seeds: &'static [&'static str],
+) {
+    for seed in seeds {
+        let (status, text) = request_raw(studio.port, "POST", path, seed).unwrap();
+        assert!(
+            status < 300,
+            "the seed {seed} is refused ({status}): {text}"
+        );
+    }
+    fuzz(studio, db, path, seeds);
+}
+
+/// Runs mutated bodies through `path`: the properties above.
+fn fuzz(studio: &RunningStudio, db: &std::path::Path, path: &str, seeds: &'static [&'static str]) {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(256);
+    let mut runner = TestRunner::new(Config {
+        cases,
+        failure_persistence: None,
+        ..Config::default()
+    });
+    let port = studio.port;
+    let answered = std::cell::RefCell::new([0usize; 2]);
+    let result = runner.run(&case(seeds), |body| {
+        let before = snapshot(db);
+        let started = Instant::now();
+        let (status, text) = request_raw(port, "POST", path, &body)
+            .map_err(|e| TestCaseError::fail(format!("the server dropped the request: {e}")))?;
+        if started.elapsed() > HANG {
+            return Err(TestCaseError::fail(format!(
+                "{:?} to answer",
+                started.elapsed()
+            )));
+        }
+        if status >= 500 {
+            return Err(TestCaseError::fail(format!("answered {status}: {text}")));
+        }
+        answered.borrow_mut()[usize::from(status >= 400)] += 1;
+        if (400..500).contains(&status) {
+            let message = serde_json::from_str::<Value>(&text)
+                .ok()
+                .and_then(|v| v["error"].as_str().map(str::to_string))
+                .unwrap_or_default();
+            if message.trim().is_empty() {
+                return Err(TestCaseError::fail(format!(
+                    "{status} without a message: {text}"
+                )));
+            }
+            if snapshot(db) != before {
+                return Err(TestCaseError::fail(format!(
+                    "a refused request ({status}: {message}) changed the database"
+                )));
+            }
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{path}: {e}");
+    }
+    let [accepted, refused] = *answered.borrow();
+    eprintln!("{path}: {cases} inputs, {accepted} accepted, {refused} refused");
+}
+
+#[test]
+fn every_body_of_the_studio_api() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("fuzz.sqlite");
+    let studio = RunningStudio::start(&db);
+    let port = studio.port;
+    let (status, created) = request(
+        port,
+        "POST",
+        "/api/sessions",
+        Some(&json!({"mode": "explore"})),
+    )
+    .unwrap();
+    assert_eq!(status, 201);
+    let explore = created["token"].as_str().unwrap().to_string();
+    let (status, created) = request(
+        port,
+        "POST",
+        "/api/sessions",
+        Some(&json!({"mode": "study", "participant": "F1"})),
+    )
+    .unwrap();
+    assert_eq!(status, 201);
+    let study = created["token"].as_str().unwrap().to_string();
+    let at = |token: &str, what: &str| format!("/api/sessions/{token}/{what}");
+
+    fuzz_valid(
+        &studio,
+        &db,
+        "/api/sessions",
+        &[
+            r#"{"mode": "explore"}"#,
+            r#"{"mode": "study", "participant": "P 01"}"#,
+        ],
+    );
+    const DRAGS: &[&str] = &[
+        r#"{"waypoint": 5, "q": [5.6, 3.3, -0.24, 1.08, -3.13, 3.77, 3.16], "norm": "velocity"}"#,
+        r#"{"waypoint": 3, "cup": [-0.4, -0.3, 0.45], "norm": "rbf:3"}"#,
+        r#"{"waypoint": 9, "q": [6.2, 3.1, -0.2, 1.2, -3.1, 3.7, 3.1], "norm": "adaptive"}"#,
+    ];
+    fuzz(&studio, &db, &at(&explore, "drag"), DRAGS);
+    fuzz(
+        &studio,
+        &db,
+        &at(&explore, "correct"),
+        &[
+            r#"{"waypoint": 5, "q": [5.6, 3.3, -0.24, 1.08, -3.13, 3.77, 3.16], "norm": "velocity"}"#,
+            r#"{"waypoint": 4, "q": [5.9, 3.2, -0.24, 1.1, -3.1, 3.77, 3.16], "norm": "adaptive", "ask": true}"#,
+        ],
+    );
+    fuzz(
+        &studio,
+        &db,
+        &at(&explore, "answer"),
+        &[r#"{"choice": 0}"#, r#"{"choice": 1}"#],
+    );
+    fuzz(
+        &studio,
+        &db,
+        &at(&explore, "timings"),
+        &[
+            r#"{"kind": "drag", "ms": 12.5}"#,
+            r#"{"kind": "commit", "ms": 250}"#,
+        ],
+    );
+    // The study session's steps, in and out of their phase.
+    fuzz(&studio, &db, &at(&study, "begin"), &["{}", ""]);
+    fuzz(&studio, &db, &at(&study, "drag"), DRAGS);
+    fuzz(
+        &studio,
+        &db,
+        &at(&study, "ratings"),
+        &[r#"{"corrected": 5, "planned": 3}"#],
+    );
+    fuzz(&studio, &db, &at(&study, "stop"), &["{}", ""]);
+    fuzz(
+        &studio,
+        &db,
+        &at(&study, "statements"),
+        &[r#"{"answers": [1, 2, 3, 4, 5, 6]}"#],
+    );
+}
