@@ -65,10 +65,12 @@ pub enum Event {
         /// Why.
         reason: String,
     },
-    /// Stopped cleanly: the arm was told to hold still.
+    /// Stopped cleanly.
     Stopped {
         /// Corrections learned from.
         corrections: usize,
+        /// Whether the arm had been commanded (and so was told to hold still).
+        commanded: bool,
     },
     /// The first valid joint state: the bridge starts commanding.
     FirstState {
@@ -159,6 +161,9 @@ pub enum Output {
     Corrected(Vec<Vec<f64>>),
     /// The weights, with the features' names.
     Weights(Vec<String>, Vec<f64>),
+    /// Stop and hold where the arm is (an empty trajectory, which trajectory controllers
+    /// take as "stop").
+    Hold,
 }
 
 /// A correction to learn from, handed to a worker with the teacher.
@@ -370,6 +375,7 @@ impl Bridge {
                 self.stale = true;
                 self.stale_at = last.time;
                 self.events.push(Event::Stale { seconds: age });
+                self.hold();
             }
             return Some(zero);
         }
@@ -418,6 +424,7 @@ impl Bridge {
                         motion: m,
                         since: plan_time,
                     };
+                    self.hold();
                     zero
                 } else if r.finished && max_abs_diff(&last.q, &r.q) < self.config.control.tolerance
                 {
@@ -478,7 +485,24 @@ impl Bridge {
     fn approach(&mut self, now: f64, q: &[f64]) {
         self.limited = false;
         let speed = self.config.control.approach_speed;
-        self.phase = Phase::Approach(Motion::line(q, &self.start, speed, now, &self.continuous));
+        let line = Motion::line(q, &self.start, speed, now, &self.continuous);
+        if !self.config.topics.trajectory.is_empty() {
+            let end = line.at_plan_time(f64::INFINITY);
+            let time = line.plan_time(f64::INFINITY);
+            self.outputs.push(Output::Trajectory {
+                points: vec![q.to_vec(), end],
+                times: vec![0.0, time],
+            });
+        }
+        self.phase = Phase::Approach(line);
+    }
+
+    /// Tells a trajectory controller to stop where the arm is (the velocity stream stops
+    /// the arm by itself, with zero commands).
+    fn hold(&mut self) {
+        if !self.config.topics.trajectory.is_empty() {
+            self.outputs.push(Output::Hold);
+        }
     }
 
     fn settled(&mut self, now: f64, q: &[f64]) {
@@ -516,8 +540,6 @@ impl Bridge {
         self.phase = Phase::Execute(motion);
     }
 
-    /// The plan from `entry` on for a trajectory controller: the arm's configuration now,
-    /// then every waypoint at least `control.blend` seconds ahead (the gap closes over that).
     /// How long the current plan takes: `arm.duration`, or longer if some segment would
     /// otherwise move a joint faster than 90% of its speed limit.
     fn duration(&self) -> f64 {
@@ -534,9 +556,12 @@ impl Bridge {
         self.config.arm.duration.max(needed)
     }
 
+    /// The plan from `entry` on for a trajectory controller: the arm's configuration now,
+    /// then every waypoint at least the motion's blend ahead (the gap closes over that),
+    /// later if the gap needs more time at the speed limits.
     fn send_trajectory(&mut self, motion: &Motion, entry: f64, q: &[f64]) {
         let n = self.plan.len();
-        let blend = self.config.control.blend;
+        let blend = motion.blend();
         let mut points = vec![q.to_vec()];
         let mut times = vec![0.0];
         for k in 0..n {
@@ -623,7 +648,10 @@ impl Bridge {
             .last
             .as_ref()
             .map_or_else(|| self.start.clone(), |l| l.q.clone());
-        self.execute(now, motion.time_of(waypoint), &q);
+        // The corrected waypoint's time on the (new) plan's own timing.
+        let _ = motion;
+        let entry = self.duration() * waypoint as f64 / (self.plan.len() - 1) as f64;
+        self.execute(now, entry, &q);
     }
 
     /// After a stop, continues what the arm was doing from where it is.

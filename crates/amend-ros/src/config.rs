@@ -141,11 +141,12 @@ pub struct SafetySettings {
     /// Stop (command zero) when no valid joint state came for this long (seconds).
     /// kinova-ros publishes at 10 Hz by default.
     pub stale_after: f64,
-    /// A joint state whose stamp is older than this (seconds) is refused.
+    /// A joint state whose stamp is further than this from the bridge's clock (seconds) is
+    /// refused; 0 turns the check off (a simulator on simulation time).
     pub max_age: f64,
     /// Commanded speeds are capped at this fraction of each joint's URDF velocity limit ...
     pub velocity_scale: f64,
-    /// ... and at this, rad/s, for joints without one.
+    /// ... and at most this, rad/s, on every joint (MoveIt's cap for the JACO2 is 0.35).
     pub max_speed: f64,
     /// Joints stop this far (radians) inside their URDF position limits.
     pub limit_margin: f64,
@@ -333,7 +334,6 @@ impl BridgeConfig {
             ("detect.deviation", self.detect.deviation),
             ("detect.release_speed", self.detect.release_speed),
             ("safety.stale_after", self.safety.stale_after),
-            ("safety.max_age", self.safety.max_age),
             ("safety.velocity_scale", self.safety.velocity_scale),
             ("safety.max_speed", self.safety.max_speed),
             ("learning.beta", self.learning.beta),
@@ -350,6 +350,7 @@ impl BridgeConfig {
             ("detect.torque", self.detect.torque),
             ("detect.release_time", self.detect.release_time),
             ("safety.limit_margin", self.safety.limit_margin),
+            ("safety.max_age", self.safety.max_age),
         ];
         for (name, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {

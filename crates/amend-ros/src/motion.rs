@@ -130,6 +130,11 @@ impl Motion {
         self.blend = self.blend.max(needed);
     }
 
+    /// How long the gap to the plan takes to close, seconds.
+    pub fn blend(&self) -> f64 {
+        self.blend
+    }
+
     /// The plan's configuration at plan time `s`, in the arm's branch (no gap).
     pub fn at_plan_time(&self, s: f64) -> Vec<f64> {
         let (q, _) = self.plan_at(s);

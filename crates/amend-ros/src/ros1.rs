@@ -228,9 +228,22 @@ impl Transport for Ros1 {
 
     async fn publish(&self, output: &Output, robot: &Robot) -> Result<()> {
         match output {
-            Output::Trajectory { points, times } => {
+            Output::Hold => {
                 let message = trajectory_msgs::JointTrajectory {
-                    header: header(&self.frame_id),
+                    header: std_msgs::Header::default(),
+                    joint_names: self.joint_names.clone(),
+                    points: vec![],
+                };
+                publish(&self.trajectory, &message).await
+            }
+            Output::Trajectory { points, times } => {
+                // A zero stamp: start at once (a controller waits for a stamp in its future,
+                // and a simulator's clock is not the wall clock).
+                let message = trajectory_msgs::JointTrajectory {
+                    header: std_msgs::Header {
+                        frame_id: self.frame_id.clone(),
+                        ..Default::default()
+                    },
                     joint_names: self.joint_names.clone(),
                     points: points
                         .iter()

@@ -7,7 +7,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use tokio::sync::mpsc;
 use tokio::time::MissedTickBehavior;
 
-use crate::bridge::{Bridge, Event};
+use crate::bridge::{Bridge, Event, Output};
 use crate::config::BridgeConfig;
 use crate::error::{BridgeError, Result};
 use crate::safety::{Refusal, read_joint_state};
@@ -211,9 +211,13 @@ async fn finish<T: Transport>(
     link: Option<&T>,
     on_event: &mut impl FnMut(&Event),
 ) -> Result<Summary> {
+    let commanded = link.is_some() && bridge.has_commanded();
     if let Some(l) = link
-        && bridge.has_commanded()
+        && commanded
     {
+        if let Some(robot) = bridge.robot().cloned() {
+            let _ = l.publish(&Output::Hold, &robot).await;
+        }
         let dof = bridge.robot().map_or(0, |r| r.dof());
         for _ in 0..STOP_COMMANDS {
             let _ = l.send_velocity(&vec![0.0; dof]).await;
@@ -231,6 +235,7 @@ async fn finish<T: Transport>(
     };
     on_event(&Event::Stopped {
         corrections: summary.corrections,
+        commanded,
     });
     Ok(summary)
 }

@@ -94,7 +94,7 @@ pub fn read_joint_state(
     let stamp = seconds(&msg.header.stamp);
     let age = now - stamp;
     // NaN ages (a NaN stamp cannot occur, but a NaN clock could) are refused too.
-    if age.is_nan() || age.abs() > max_age {
+    if max_age > 0.0 && (age.is_nan() || age.abs() > max_age) {
         return Err(refuse(
             "stamp",
             format!(
@@ -287,6 +287,13 @@ mod tests {
             let err = read_joint_state(&msg, &names(), 100.0, 0.5).unwrap_err();
             assert!(err.reason.contains(needle) && err.kind == kind, "{err:?}");
         }
+    }
+
+    #[test]
+    fn a_max_age_of_zero_turns_the_stamp_check_off() {
+        let msg = state(&["a", "b"], vec![1.0, 2.0], 5.0);
+        assert!(read_joint_state(&msg, &names(), 1e9, 0.5).is_err());
+        assert!(read_joint_state(&msg, &names(), 1e9, 0.0).is_ok());
     }
 
     #[test]

@@ -151,6 +151,12 @@ impl Teacher {
             } else {
                 config.log.participant.clone()
             };
+            if store.participant_token("ros", &participant)?.is_some() {
+                return Err(setup(format!(
+                    "log.participant {participant:?} has a session in {} already: give another label (--participant) or another database (--db)",
+                    db.display()
+                )));
+            }
             let protocol = teacher.protocol_toml(config, &scene_name, &spec.to_string());
             let token = format!("ros-{:x}", unix_millis());
             let weights = vec![0.0; features];

@@ -5,7 +5,7 @@
 //! learned from and the plan changes, a stale state stops the arm and fresh ones resume it,
 //! and the run ends at the goal.
 
-use amend_ros::bridge::{Bridge, Event};
+use amend_ros::bridge::{Bridge, Event, Output};
 use amend_ros::messages::{sensor_msgs::JointState, std_msgs::Header};
 use amend_ros::safety::read_joint_state;
 use amend_ros::teacher::Teacher;
@@ -42,6 +42,8 @@ struct World {
     push: Option<Vec<f64>>,
     /// Whether joint states are published.
     publishing: bool,
+    /// What the bridge published.
+    outputs: Vec<Output>,
 }
 
 impl World {
@@ -86,6 +88,7 @@ impl World {
             self.bridge.learned(self.t, teacher, outcome);
         }
         self.events.extend(self.bridge.drain_events());
+        self.outputs.extend(self.bridge.drain_outputs());
         command
     }
 
@@ -135,6 +138,7 @@ fn a_simulated_arm_is_taught_by_a_push() {
         events: Vec::new(),
         push: None,
         publishing: false,
+        outputs: Vec::new(),
     };
 
     // Nothing is commanded before a state, nor from a refused one.
@@ -255,4 +259,74 @@ fn a_simulated_arm_is_taught_by_a_push() {
     assert!(world.q.iter().zip(goal).all(|(a, b)| (a - b).abs() < 0.02));
     world.until(2.0, |e| matches!(e, Event::Finished { corrections: 1 }));
     assert!(world.bridge.finished());
+}
+
+#[test]
+fn a_trajectory_controller_is_sent_the_approach_the_plan_and_a_hold() {
+    let mut config = BridgeConfig::default();
+    config.arm.duration = 6.0;
+    config.topics.joint_velocity = String::new();
+    config.log.db = String::new();
+    let teacher = Teacher::new(&config).expect("the bridge's task loads");
+    let names = config.arm.joint_names.clone();
+    let limits = Limits::new(teacher.robot(), &config.safety);
+    let mut q = teacher.start().to_vec();
+    q[1] += 0.05;
+    let start = teacher.start().to_vec();
+    let mut world = World {
+        bridge: Bridge::new(config, teacher),
+        names,
+        limits,
+        q: q.clone(),
+        t: 1000.0,
+        events: Vec::new(),
+        push: None,
+        publishing: true,
+        outputs: Vec::new(),
+    };
+    world.until(10.0, |e| matches!(e, Event::Executing { run: 1, .. }));
+    let trajectories: Vec<&Output> = world
+        .outputs
+        .iter()
+        .filter(|o| matches!(o, Output::Trajectory { .. }))
+        .collect();
+    // The approach: from where the arm was to the start; then the plan from the start on.
+    let Output::Trajectory { points, times } = trajectories[0] else {
+        unreachable!()
+    };
+    assert_eq!(points.len(), 2);
+    assert!(points[0].iter().zip(&q).all(|(a, b)| (a - b).abs() < 0.02));
+    assert!(
+        points[1]
+            .iter()
+            .zip(&start)
+            .all(|(a, b)| (a - b).abs() < 1e-12)
+    );
+    assert!(times[1] > 0.0);
+    let Output::Trajectory { points, times } = trajectories[1] else {
+        unreachable!()
+    };
+    assert!(points.len() > 10 && times.windows(2).all(|t| t[1] > t[0]));
+    assert!(!world.outputs.iter().any(|o| matches!(o, Output::Hold)));
+    // A push: the controller is told to hold.
+    world.run_for(1.0);
+    let mut target = world.q.clone();
+    target[1] -= 0.2;
+    world.push = Some(target);
+    world.until(1.0, |e| matches!(e, Event::PushBegan { .. }));
+    assert!(matches!(world.outputs.last(), Some(Output::Hold)));
+}
+
+#[test]
+fn a_participant_label_is_refused_twice_in_one_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = BridgeConfig::default();
+    config.log.db = dir.path().join("twice.sqlite").display().to_string();
+    config.log.participant = "R1".into();
+    Teacher::new(&config).expect("the first session");
+    let err = Teacher::new(&config).unwrap_err().to_string();
+    assert!(
+        err.contains("\"R1\" has a session") && err.contains("--participant"),
+        "{err}"
+    );
 }

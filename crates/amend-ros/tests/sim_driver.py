@@ -4,7 +4,9 @@
 It stands in for kinova-ros's `kinova_arm_driver` as the bridge sees it: the same
 topic names, message types (kinova_msgs is generated at runtime from the repo's
 .msg files, so md5sums match the real driver) and units (joint_state in rad,
-joint_velocity commands in deg/s with the driver's 0.1 s command timeout).
+joint_velocity commands in deg/s). kinova-ros moves the arm about one 10 ms control
+cycle per command, so a driver must stream them at 100 Hz; this simulation keeps a command
+for up to 0.1 s, so that a late tick of a loaded test machine does not jerk the arm.
 On top of that it offers test controls a real arm cannot: /sim/push (a person
 moving the arm), /sim/fault (bad joint states) and /sim/status (ground truth as
 JSON, optionally mirrored to a file), so tests can check what the bridge did.
@@ -21,7 +23,7 @@ import rospy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
-CMD_TIMEOUT = 0.1     # s without a velocity command before the arm stops (as kinova-ros)
+CMD_TIMEOUT = 0.1     # s a velocity command lasts here (kinova-ros: about one 10 ms cycle)
 PUSH_SPEED = 0.5      # rad/s per joint while a person pushes the arm
 PUSH_TORQUE = 10.0    # N m reported on pushed joints (above the 8 N m Bajcsy et al. detected at)
 FAULT_MSGS = 20       # joint states affected by nan/names/stale faults

@@ -286,8 +286,19 @@ impl Person {
             .expect("publish a fault");
     }
 
+    /// The latest trajectory with points received (an empty one, "hold", is skipped), waiting
+    /// up to a second for messages in flight.
     fn latest_trajectory(&self) -> Option<trajectory_msgs::JointTrajectory> {
-        self.trajectories.try_iter().last()
+        let mut latest = None;
+        let deadline = Instant::now() + Duration::from_secs(1);
+        while Instant::now() < deadline {
+            if let Ok(m) = self.trajectories.recv_timeout(Duration::from_millis(100))
+                && !m.points.is_empty()
+            {
+                latest = Some(m);
+            }
+        }
+        latest
     }
 }
 

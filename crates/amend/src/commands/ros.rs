@@ -92,13 +92,23 @@ fn line(event: &Event) -> String {
             }
         ),
         Event::SendFailed { reason } => format!("warning: {reason}"),
-        Event::Stopped { corrections } => {
-            format!("stopped: the arm holds still; {corrections} corrections learned")
-        }
+        Event::Stopped {
+            corrections,
+            commanded,
+        } => format!(
+            "stopped{}; {corrections} corrections learned",
+            if *commanded {
+                ": the arm was told to hold still"
+            } else {
+                " (the arm was never commanded)"
+            }
+        ),
         Event::FirstState { q } => format!("first joint state: [{}]", list(q)),
-        Event::Refused { reason, count, .. } => {
-            format!("refused {count} joint state(s): {reason}; nothing commanded from them")
-        }
+        Event::Refused {
+            kind,
+            reason,
+            count,
+        } => format!("refused {count} message(s) ({kind}): {reason}; nothing commanded from them"),
         Event::Stale { seconds } => format!(
             "no valid joint state for {seconds:.2} s: stopping the arm until they come back"
         ),
