@@ -7,8 +7,9 @@
 //! multi-byte character), or the text cut short. The mutated bytes are read as UTF-8 with
 //! invalid sequences replaced, as a file read by the programs would be refused earlier.
 //!
-//! CI runs 256 cases per target (proptest's default); `PROPTEST_CASES=N` runs more, e.g.
-//! `PROPTEST_CASES=200000 cargo test --release -p amend --test fuzz_parsers`.
+//! CI runs 256 cases per target; `PROPTEST_CASES=N` runs N, and `FUZZ_SECONDS=S` runs each
+//! target for S seconds, in batches of fresh cases (tests/common/mutation.rs), e.g.
+//! `FUZZ_SECONDS=600 cargo test --release -p amend --test fuzz_parsers -- --test-threads 2`.
 
 use std::io::Write;
 
@@ -18,9 +19,10 @@ use amend_core::{
 };
 use amend_robot::{JACO2_BASE, JACO2_TIP, JACO2_URDF, Robot, Scene};
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 
 mod common;
-use common::mutation::case;
+use common::mutation::run;
 
 /// A refusal must say something.
 fn said<E: std::fmt::Display>(result: Result<(), E>) -> Result<(), TestCaseError> {
@@ -74,31 +76,47 @@ const CSV: &[&str] = &[concat!(
     "converged,-0.25,,,,0.9,0.5,velocity,euclidean=0.500000 velocity=0.500000\n",
 )];
 
-proptest! {
-    #[test]
-    fn urdf(text in case(&[JACO2_URDF])) {
-        said(Robot::from_urdf_str(&text, JACO2_BASE, JACO2_TIP).map(|_| ()))?;
-    }
+const URDF_SEEDS: &[&str] = &[JACO2_URDF];
 
-    #[test]
-    fn scene_toml(text in case(SCENES)) {
+#[test]
+fn urdf() {
+    run("urdf", URDF_SEEDS, |text| {
+        said(Robot::from_urdf_str(&text, JACO2_BASE, JACO2_TIP).map(|_| ()))?;
+        Ok(())
+    });
+}
+
+#[test]
+fn scene_toml() {
+    run("scene_toml", SCENES, |text| {
         let robot = Robot::jaco2();
         said(Scene::from_toml_str(&text, &robot).map(|_| ()))?;
-    }
+        Ok(())
+    });
+}
 
-    #[test]
-    fn experiment_config(text in case(EXPERIMENTS)) {
+#[test]
+fn experiment_config() {
+    run("experiment_config", EXPERIMENTS, |text| {
         said(amend_sim::ExperimentConfig::from_toml_str(&text, "fuzz.toml").map(|_| ()))?;
-    }
+        Ok(())
+    });
+}
 
-    #[test]
-    fn study_protocol(text in case(&[include_str!("../../amend-studio/protocols/paper.toml")])) {
+const STUDY_PROTOCOL_SEEDS: &[&str] = &[include_str!("../../amend-studio/protocols/paper.toml")];
+
+#[test]
+fn study_protocol() {
+    run("study_protocol", STUDY_PROTOCOL_SEEDS, |text| {
         said(amend_studio::protocol::Protocol::from_toml_str(&text, "fuzz.toml").map(|_| ()))?;
-    }
+        Ok(())
+    });
+}
 
-    /// The `amend extrapolate` request, extrapolated under a metric, a kernel and adaptive.
-    #[test]
-    fn extrapolate_request(text in case(REQUESTS)) {
+/// The `amend extrapolate` request, extrapolated under a metric, a kernel and adaptive.
+#[test]
+fn extrapolate_request() {
+    run("extrapolate_request", REQUESTS, |text| {
         #[derive(serde::Deserialize)]
         struct Request {
             trajectory: Trajectory,
@@ -113,13 +131,20 @@ proptest! {
                     }
                 }
                 let mut adaptive = Interpretation::adaptive().start(&[]).unwrap();
-                said(adaptive.interpret(&r.trajectory, &r.corrections, Goal::Fixed).map(|_| ()))?;
+                said(
+                    adaptive
+                        .interpret(&r.trajectory, &r.corrections, Goal::Fixed)
+                        .map(|_| ()),
+                )?;
             }
         }
-    }
+        Ok(())
+    });
+}
 
-    #[test]
-    fn norm_matrix(text in case(MATRICES)) {
+#[test]
+fn norm_matrix() {
+    run("norm_matrix", MATRICES, |text| {
         match serde_json::from_str::<Vec<Vec<f64>>>(&text) {
             Err(e) => said::<serde_json::Error>(Err(e))?,
             Ok(rows) => {
@@ -127,19 +152,26 @@ proptest! {
                 said(CustomKernel::from_rows(rows).map(|_| ()))?;
             }
         }
-    }
+        Ok(())
+    });
+}
 
-    #[test]
-    fn names(text in case(NAMES)) {
+#[test]
+fn names() {
+    run("names", NAMES, |text| {
         said(text.parse::<Interpretation>().map(|_| ()))?;
         said(text.parse::<LearnerSpec>().map(|_| ()))?;
-    }
+        Ok(())
+    });
+}
 
-    /// A results CSV being resumed.
-    #[test]
-    fn results_csv(text in case(CSV)) {
+/// A results CSV being resumed.
+#[test]
+fn results_csv() {
+    run("results_csv", CSV, |text| {
         let mut file = tempfile::NamedTempFile::new().unwrap();
         file.write_all(text.as_bytes()).unwrap();
         said(amend_sim::results::read_rows(file.path()).map(|_| ()))?;
-    }
+        Ok(())
+    });
 }

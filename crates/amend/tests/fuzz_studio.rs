@@ -3,17 +3,17 @@
 //! each input within a bound (a hang detector, not a timing), every refusal (4xx) is JSON
 //! with a message, and a refused request leaves the database exactly as it was.
 //!
-//! CI runs 256 cases per endpoint group; `PROPTEST_CASES=N` runs more, e.g.
-//! `PROPTEST_CASES=20000 cargo test --release -p amend --test fuzz_studio`.
+//! CI runs 256 cases per endpoint; `PROPTEST_CASES=N` runs N, `FUZZ_SECONDS=S` runs each
+//! endpoint for S seconds (tests/common/mutation.rs).
 
 use std::time::{Duration, Instant};
 
-use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use proptest::test_runner::TestCaseError;
 use serde_json::{Value, json};
 
 mod common;
 use common::http::{RunningStudio, request, request_raw};
-use common::mutation::case;
+use common::mutation::run;
 
 /// No input may take longer than this to answer (the slowest valid one, a correction with
 /// a replan, takes milliseconds).
@@ -68,18 +68,9 @@ fn fuzz_valid(
 
 /// Runs mutated bodies through `path`: the properties above.
 fn fuzz(studio: &RunningStudio, db: &std::path::Path, path: &str, seeds: &'static [&'static str]) {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(256);
-    let mut runner = TestRunner::new(Config {
-        cases,
-        failure_persistence: None,
-        ..Config::default()
-    });
     let port = studio.port;
     let answered = std::cell::RefCell::new([0usize; 2]);
-    let result = runner.run(&case(seeds), |body| {
+    run(path, seeds, |body| {
         let before = snapshot(db);
         let started = Instant::now();
         let (status, text) = request_raw(port, "POST", path, &body)
@@ -112,11 +103,8 @@ fn fuzz(studio: &RunningStudio, db: &std::path::Path, path: &str, seeds: &'stati
         }
         Ok(())
     });
-    if let Err(e) = result {
-        panic!("{path}: {e}");
-    }
     let [accepted, refused] = *answered.borrow();
-    eprintln!("{path}: {cases} inputs, {accepted} accepted, {refused} refused");
+    eprintln!("{path}: {accepted} accepted, {refused} refused");
 }
 
 #[test]

@@ -3,7 +3,10 @@
 //! values that parsers get wrong, or the text cut short), read back as UTF-8 with invalid
 //! sequences replaced.
 
+use std::time::{Duration, Instant};
+
 use proptest::prelude::*;
+use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
 #[derive(Debug, Clone)]
 pub enum Mutation {
@@ -93,4 +96,50 @@ pub fn mutate(seed: &str, mutations: &[Mutation]) -> String {
 pub fn case(seeds: &'static [&'static str]) -> impl Strategy<Value = String> {
     (0..seeds.len(), prop::collection::vec(mutation(), 1..8))
         .prop_map(move |(s, ms)| mutate(seeds[s], &ms))
+}
+
+/// Runs `test` on mutated copies of `seeds`: 256 cases (CI), `PROPTEST_CASES` cases, or, with
+/// `FUZZ_SECONDS=S`, batches of fresh cases until S seconds have passed (a long campaign; the
+/// count is printed). Panics with the (shrunk) failing input.
+pub fn run(
+    name: &str,
+    seeds: &'static [&'static str],
+    test: impl Fn(String) -> Result<(), TestCaseError>,
+) {
+    let seconds: Option<f64> = std::env::var("FUZZ_SECONDS").ok().map(|s| {
+        s.parse()
+            .unwrap_or_else(|_| panic!("FUZZ_SECONDS is {s:?}, expected seconds"))
+    });
+    let cases: u32 = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(256);
+    let config = |cases| Config {
+        cases,
+        failure_persistence: None,
+        ..Config::default()
+    };
+    let started = Instant::now();
+    let mut inputs: u64 = 0;
+    let mut batch: u64 = 0;
+    loop {
+        let mut key = [0u8; 32];
+        key[..8].copy_from_slice(&batch.to_le_bytes());
+        let size = if seconds.is_some() { 1000 } else { cases };
+        let mut runner =
+            TestRunner::new_with_rng(config(size), TestRng::from_seed(RngAlgorithm::ChaCha, &key));
+        if let Err(e) = runner.run(&case(seeds), &test) {
+            panic!("{name}: {e}");
+        }
+        inputs += u64::from(size);
+        batch += 1;
+        match seconds {
+            Some(s) if started.elapsed() < Duration::from_secs_f64(s) => continue,
+            _ => break,
+        }
+    }
+    eprintln!(
+        "{name}: {inputs} inputs in {:.1} s, every property held",
+        started.elapsed().as_secs_f64()
+    );
 }
