@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::json;
 
 mod common;
-use common::http::{RunningStudio, request};
+use common::http::{RunningStudio, create_session, request};
 
 fn kills() -> usize {
     std::env::var("AMEND_CRASH_KILLS")
@@ -158,15 +158,7 @@ fn the_studio_killed_during_writes_keeps_everything_it_acknowledged() {
         let mut server = RunningStudio::start(&db);
         let port = server.port;
         // A new session each round, and the previous one resumed.
-        let (status, created) = request(
-            port,
-            "POST",
-            "/api/sessions",
-            Some(&json!({"mode": "explore"})),
-        )
-        .unwrap();
-        assert_eq!(status, 201, "creating a session answered {status}");
-        tokens.push(created["token"].as_str().unwrap().to_string());
+        tokens.push(create_session(port, &json!({"mode": "explore"})));
         let writing: Vec<String> = tokens.iter().rev().take(2).cloned().collect();
         let delay = rng.random_range(0.2..1.5);
         let handles: Vec<_> = writing

@@ -12,7 +12,7 @@ use proptest::test_runner::TestCaseError;
 use serde_json::{Value, json};
 
 mod common;
-use common::http::{RunningStudio, request, request_raw};
+use common::http::{RunningStudio, create_session, request_raw};
 use common::mutation::run;
 
 /// No input may take longer than this to answer (the slowest valid one, a correction with
@@ -113,24 +113,8 @@ fn every_body_of_the_studio_api() {
     let db = dir.path().join("fuzz.sqlite");
     let studio = RunningStudio::start(&db);
     let port = studio.port;
-    let (status, created) = request(
-        port,
-        "POST",
-        "/api/sessions",
-        Some(&json!({"mode": "explore"})),
-    )
-    .unwrap();
-    assert_eq!(status, 201);
-    let explore = created["token"].as_str().unwrap().to_string();
-    let (status, created) = request(
-        port,
-        "POST",
-        "/api/sessions",
-        Some(&json!({"mode": "study", "participant": "F1"})),
-    )
-    .unwrap();
-    assert_eq!(status, 201);
-    let study = created["token"].as_str().unwrap().to_string();
+    let explore = create_session(port, &json!({"mode": "explore"}));
+    let study = create_session(port, &json!({"mode": "study", "participant": "F1"}));
     let at = |token: &str, what: &str| format!("/api/sessions/{token}/{what}");
 
     fuzz_valid(

@@ -302,6 +302,23 @@ impl Person {
     }
 }
 
+/// Stops the driver where its arm is and starts a new one there: the bridge must stop the arm
+/// on the stale states, then command the new driver.
+fn restart_driver(bridge: &mut Bridge, driver: Proc, master: &str, status_file: &Path) -> Proc {
+    let q = numbers(&status(status_file)["q"]);
+    bridge.drain();
+    drop(driver);
+    bridge.wait("stale", 10.0);
+    let driver = start_driver(master, &q, status_file, None);
+    bridge.wait("resumed", 20.0);
+    std::thread::sleep(Duration::from_secs(1));
+    assert!(
+        status(status_file)["commands"].as_u64().unwrap() > 0,
+        "the new driver was not commanded"
+    );
+    driver
+}
+
 fn study_conflict_start() -> Vec<f64> {
     let robot = Robot::jaco2();
     let scene = Scene::from_toml_str(
@@ -523,17 +540,7 @@ fn the_bridge_learns_from_pushes_over_a_real_ros_master() {
     }
 
     // The driver restarts: the bridge stops the arm, then continues.
-    let q = numbers(&status(&status_file)["q"]);
-    bridge.drain();
-    drop(driver);
-    bridge.wait("stale", 10.0);
-    driver = start_driver(&master, &q, &status_file, None);
-    bridge.wait("resumed", 20.0);
-    std::thread::sleep(Duration::from_secs(1));
-    assert!(
-        status(&status_file)["commands"].as_u64().unwrap() > 0,
-        "no command after the driver's restart"
-    );
+    driver = restart_driver(&mut bridge, driver, &master, &status_file);
 
     // The master restarts: the bridge registers anew, and a driver started after it (which
     // finds the bridge only through the new master) is commanded.
@@ -543,18 +550,8 @@ fn the_bridge_learns_from_pushes_over_a_real_ros_master() {
     master_proc = start_master(port);
     let back = bridge.wait("master-back", 20.0);
     assert_eq!(back["reregistered"], true);
-    let q = numbers(&status(&status_file)["q"]);
     std::thread::sleep(Duration::from_secs(1));
-    bridge.drain();
-    drop(driver);
-    bridge.wait("stale", 10.0);
-    driver = start_driver(&master, &q, &status_file, None);
-    bridge.wait("resumed", 20.0);
-    std::thread::sleep(Duration::from_secs(1));
-    assert!(
-        status(&status_file)["commands"].as_u64().unwrap() > 0,
-        "no command to a driver started after the master's restart"
-    );
+    driver = restart_driver(&mut bridge, driver, &master, &status_file);
 
     // Ctrl-C: the arm is told to hold still, the session closed.
     signal(&bridge.proc.0, "INT");

@@ -51,6 +51,18 @@ pub fn request_raw(
     Ok((status, body))
 }
 
+/// Creates a session (`{"mode": "explore"}`, or a study participant's) and returns its token.
+pub fn create_session(port: u16, body: &Value) -> String {
+    let (status, created) =
+        request(port, "POST", "/api/sessions", Some(body)).expect("the studio answers");
+    assert_eq!(
+        status, 201,
+        "creating a session answered {status}: {}",
+        created["error"]
+    );
+    created["token"].as_str().expect("a token").to_string()
+}
+
 /// `amend studio` on an ephemeral loopback port, killed when dropped.
 pub struct RunningStudio {
     /// The server process.
