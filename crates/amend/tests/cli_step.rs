@@ -5,8 +5,8 @@ use std::io::Write;
 use std::process::{Command as Process, Stdio};
 use std::sync::Arc;
 
-use amend_core::{Correction, LearnerSpec, Norm, Trajectory};
-use amend_learn::{SceneTask, Task, step};
+use amend_core::{Correction, Interpretation, LearnerSpec, Norm, Trajectory};
+use amend_learn::{SceneTask, Task, step, step_interpreted};
 use amend_plan::TaskSettings;
 use amend_robot::{Robot, Scene};
 use serde_json::{Value, json};
@@ -109,10 +109,84 @@ fn two_steps_from_the_command_line_equal_two_steps_of_one_learner() {
     assert_eq!(plan, s2.plan.trajectory);
 }
 
+/// Under `adaptive`, the printed `corrected` list carries the belief from one call to the
+/// next: two calls equal two steps of one interpreter and one learner.
+#[test]
+fn two_adaptive_steps_from_the_command_line_equal_two_steps_of_one_belief() {
+    let robot = Arc::new(Robot::jaco2());
+    let scene = Scene::builtin("study-wide", &robot).unwrap();
+    let task = SceneTask::from_preferences(robot, scene, TaskSettings::default(), 11, 6)
+        .unwrap()
+        .task;
+    let k = task.feature_names().len();
+    let mut learner = LearnerSpec::Gradient.build(k, 10.0, &vec![0.0; k]).unwrap();
+    let mut interpreter = Interpretation::adaptive().start(&[]).unwrap();
+    let first_plan = task.plan(&vec![0.0; k], None).trajectory;
+    let c1 = correction_at(&first_plan, 5, 1, 0.2);
+    let s1 = step_interpreted(
+        &task,
+        &first_plan,
+        std::slice::from_ref(&c1),
+        &mut interpreter,
+        learner.as_mut(),
+    )
+    .unwrap();
+    let c2 = correction_at(&s1.plan.trajectory, 3, 2, -0.15);
+    let s2 = step_interpreted(
+        &task,
+        &s1.plan.trajectory,
+        std::slice::from_ref(&c2),
+        &mut interpreter,
+        learner.as_mut(),
+    )
+    .unwrap();
+
+    let args = [
+        "--scene",
+        "study-wide",
+        "--norm",
+        "adaptive",
+        "--beta",
+        "10",
+        "--waypoints",
+        "11",
+    ];
+    let (ok, out, err) = amend_step(&args, &json!({ "corrections": [c1] }));
+    assert!(ok, "{err}");
+    let one: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(one["norm"], "adaptive");
+    assert_eq!(one["corrected"].as_array().unwrap().len(), 1);
+    let request = json!({
+        "corrections": [c2],
+        "plan": one["plan"]["trajectory"],
+        "history": one["history"],
+        "corrected": one["corrected"],
+    });
+    let (ok, out, err) = amend_step(&args, &request);
+    assert!(ok, "{err}");
+    let two: Value = serde_json::from_str(&out).unwrap();
+    let p: Vec<f64> = serde_json::from_value(two["belief"]["probabilities"].clone()).unwrap();
+    assert_eq!(p, s2.belief.as_ref().unwrap().probabilities);
+    assert_ne!(
+        p,
+        s1.belief.as_ref().unwrap().probabilities,
+        "the belief moved"
+    );
+    let weights: Vec<f64> = serde_json::from_value(two["weights"].clone()).unwrap();
+    assert_eq!(weights, s2.weights);
+    let plan: Trajectory = serde_json::from_value(two["plan"]["trajectory"].clone()).unwrap();
+    assert_eq!(plan, s2.plan.trajectory);
+}
+
 #[test]
 fn bad_steps_are_refused_with_the_reason() {
     let request = json!({"corrections": [{"index": 5, "q": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]}]});
-    let cases: [(&[&str], Value, &str); 5] = [
+    let cases: [(&[&str], Value, &str); 6] = [
+        (
+            &["--scene", "study-wide", "--norm", "velocity"],
+            json!({"corrections": [], "corrected": [{"trajectory": {"waypoints": [[0.0], [0.0], [0.0]]}, "corrections": []}]}),
+            "only --norm adaptive reads",
+        ),
         (
             &[
                 "--scene",

@@ -3,8 +3,8 @@
 use std::io::Read;
 use std::sync::Arc;
 
-use amend_core::{Correction, LearnerSpec, Trajectory};
-use amend_learn::{Observed, SceneTask, Step, Task, learn, step};
+use amend_core::{Correction, Goal, LearnerSpec, Trajectory};
+use amend_learn::{Observed, SceneTask, Step, Task, learn, step_interpreted};
 use amend_plan::TaskSettings;
 use amend_robot::Robot;
 use anyhow::{Context, Result, bail};
@@ -24,6 +24,10 @@ use super::norm_arg::NormArgs;
 /// - `history` (optional): every earlier observation as this command printed it. The learner is
 ///   rebuilt from w_0 = 0 by replaying them, so a learner with a belief (kalman) keeps it from
 ///   one call to the next; `weights` may be given instead, to start from them with no history.
+/// - `corrected` (optional, --norm adaptive only): every earlier correction with the plan it
+///   corrected, as this command printed it (`[{"trajectory": ..., "corrections": [...]}]`):
+///   the belief over the candidate norms is rebuilt from them (docs/ADAPTIVE.md), and the
+///   answer carries it ("belief") and the list for the next call.
 ///
 /// The learned features are the scene's [preferences] (or --features); the arm is the JACO2.
 ///
@@ -68,6 +72,17 @@ struct Request {
     weights: Option<Vec<f64>>,
     #[serde(default)]
     history: Vec<Observed>,
+    /// Earlier corrections with their plans, oldest first, for an adaptive interpretation.
+    #[serde(default)]
+    corrected: Vec<Earlier>,
+}
+
+/// One earlier correction and the plan it corrected.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Earlier {
+    trajectory: Trajectory,
+    corrections: Vec<Correction>,
 }
 
 #[derive(Serialize)]
@@ -79,11 +94,14 @@ struct Response<'a> {
     #[serde(flatten)]
     step: &'a Step,
     history: Vec<Observed>,
+    /// Under an adaptive norm, the corrections so far with their plans, for the next call.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    corrected: Option<Vec<Earlier>>,
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<()> {
-    let norm = args.norm.build()?;
+    let interpretation = args.norm.build_interpretation()?;
     let spec: LearnerSpec = args.learner.parse()?;
     let mut text = String::new();
     std::io::stdin()
@@ -136,16 +154,44 @@ pub fn run(args: Args) -> Result<()> {
         Some(plan) => plan,
         None => task.plan(learner.weights(), None).trajectory,
     };
-    let outcome = step(&task, &plan, &request.corrections, &norm, learner.as_mut())?;
+    let mut interpreter = interpretation.start(&[])?;
+    if !request.corrected.is_empty() && interpreter.belief().is_none() {
+        bail!(
+            "the request has {} earlier corrections in \"corrected\", which only --norm adaptive reads: a fixed norm ({}) interprets each correction alone",
+            request.corrected.len(),
+            args.norm.norm
+        );
+    }
+    for (k, earlier) in request.corrected.iter().enumerate() {
+        interpreter
+            .interpret(&earlier.trajectory, &earlier.corrections, Goal::Fixed)
+            .with_context(|| format!("corrected[{k}] is refused"))?;
+    }
+    let outcome = step_interpreted(
+        &task,
+        &plan,
+        &request.corrections,
+        &mut interpreter,
+        learner.as_mut(),
+    )?;
     let mut history = request.history;
     history.push(outcome.observed());
+    let corrected = interpretation.is_adaptive().then(|| {
+        let mut corrected = request.corrected;
+        corrected.push(Earlier {
+            trajectory: plan.clone(),
+            corrections: request.corrections.clone(),
+        });
+        corrected
+    });
     let response = Response {
         features: task.feature_names(),
         learner: spec.label(),
         beta: args.beta,
-        norm: norm.to_string(),
+        norm: interpretation.label(),
         step: &outcome,
         history,
+        corrected,
     };
     super::print_all(&serde_json::to_string(&response)?)
 }
