@@ -1,4 +1,19 @@
 // The studio's HTTP API. Every call answers JSON; errors carry {"error": "..."}.
+//
+// Beyond loopback the server asks every request for its access code. The link it printed
+// (http://ADDR:PORT/?token=...) carries the code once; the server's answer to it sets a cookie,
+// which the browser sends with every later request: the page's own files and these calls.
+// Without it the server answers 401, and the page says how to get in.
+
+// What the page shows a person whose browser lacks the access code.
+export const ACCESS_MESSAGE = "This page needs the link with its access code from the experimenter's screen.";
+
+let denied = () => {};
+
+// Calls `handler` whenever the server refuses a call for want of the access code.
+export function onDenied(handler) {
+  denied = handler;
+}
 
 async function call(method, path, body) {
   const options = { method, headers: {} };
@@ -7,6 +22,12 @@ async function call(method, path, body) {
     options.body = JSON.stringify(body);
   }
   const response = await fetch(path, options);
+  if (response.status === 401) {
+    denied();
+    const error = new Error(ACCESS_MESSAGE);
+    error.status = 401;
+    throw error;
+  }
   if (response.status === 204) return null;
   const data = await response.json().catch(() => ({ error: `HTTP ${response.status}` }));
   if (!response.ok) {

@@ -2,7 +2,7 @@
 // the cup (or move joints), shows the extrapolated trajectory live, commits corrections and
 // collects the study's ratings. Its state is exposed as window.amendState for tests.
 
-import { api } from "./api.js";
+import { ACCESS_MESSAGE, api, onDenied } from "./api.js";
 import { OrbitCamera, intersectPlane } from "./camera.js";
 import { vec3 } from "./math.js";
 import { beliefBars, button, card, el, likert, startScreen, weightBars } from "./panels.js";
@@ -55,6 +55,7 @@ const amendState = {
   belief: null,
   query: null,
   error: null,
+  locked: false,
   frames: 0,
   latencies: { drag: [], dragServer: [], commit: [], commitPlan: [] },
 };
@@ -282,6 +283,7 @@ async function openSession(token) {
 
 async function showStart() {
   const sessions = (await run(() => api.sessions(), "Could not list sessions")) || [];
+  if (amendState.locked) return;
   start.replaceChildren(
     startScreen(sessions, {
       explore: async () => {
@@ -609,7 +611,28 @@ function renderPanel() {
 
 // ---- start ---------------------------------------------------------------------------
 
+// The server refused a call for want of the access code (the browser lost the cookie the
+// printed link set, or the studio restarted with a new code): say so in place of the page.
+function locked() {
+  amendState.locked = true;
+  amendState.error = ACCESS_MESSAGE;
+  start.replaceChildren(
+    el("div", { class: "start-card", id: "locked" },
+      el("h1", {}, "amend ", el("span", { text: "studio" })),
+      el("p", { class: "lead", text: ACCESS_MESSAGE }),
+      el("p", { text: "Please ask the experimenter to open that link in this browser again. It ends in ?token= followed by the code." })));
+  start.hidden = false;
+  amendState.ready = true;
+}
+
 function boot() {
+  onDenied(locked);
+  // The link's access code is in the cookie now: keep it off the address bar.
+  const address = new URL(window.location.href);
+  if (address.searchParams.has("token")) {
+    address.searchParams.delete("token");
+    window.history.replaceState(null, "", address);
+  }
   try {
     renderer = new Renderer(canvas);
   } catch (e) {

@@ -5,7 +5,10 @@
 // commits corrections; then under the adaptive interpretation, a correction followed by its
 // query "which one did you mean?", answered), runs a study session (goal, a correction, the
 // two ratings), kills the server with SIGKILL, starts it again on the same database and checks
-// that the page resumes the session where it was. It writes what the page drew and measured to the JSON file
+// that the page resumes the session where it was. Last, a studio that asks for an access code
+// (--token, as beyond loopback): the page refused without the printed link, let in with it
+// (the cookie carries the code to the page's files and calls), and the page's message when the
+// code is lost. It writes what the page drew and measured to the JSON file
 // AMEND_E2E_OUT; the Rust test that runs this script (crates/amend/tests/studio_browser.rs)
 // checks that against the database and `amend extrapolate`.
 //
@@ -47,19 +50,25 @@ function check(condition, message) {
   if (!condition) throw new Error(`check failed: ${message}`);
 }
 
-// Starts the server; resolves with the process and its URL once it has printed the URL.
-function startServer() {
+// Starts the server; resolves with the process, its URL and the printed link (the URL with
+// ?token=... when the server asks for an access code) once it has printed them. `token` is
+// given through AMEND_STUDIO_TOKEN; without it the variable is unset, whatever the caller's
+// environment says.
+function startServer(db = DB, token = null) {
   return new Promise((resolve, reject) => {
-    const child = spawn(BIN, ["studio", "--port", "0", "--db", DB], { stdio: ["ignore", "pipe", "pipe"] });
+    const env = { ...process.env };
+    delete env.AMEND_STUDIO_TOKEN;
+    if (token) env.AMEND_STUDIO_TOKEN = token;
+    const child = spawn(BIN, ["studio", "--port", "0", "--db", db], { stdio: ["ignore", "pipe", "pipe"], env });
     let out = "";
     let err = "";
     const timer = setTimeout(() => reject(new Error(`the server printed no URL in ${TIMEOUT} ms:\n${out}\n${err}`)), TIMEOUT);
     child.stdout.on("data", (chunk) => {
       out += chunk;
-      const match = out.match(/amend studio: (http:\/\/127\.0\.0\.1:\d+\/)/);
+      const match = out.match(/amend studio: (http:\/\/127\.0\.0\.1:\d+\/)(\?token=\S+)?\n/);
       if (match) {
         clearTimeout(timer);
-        resolve({ child, url: match[1] });
+        resolve({ child, url: match[1], link: match[1] + (match[2] || "") });
       }
     });
     child.stderr.on("data", (chunk) => (err += chunk));
@@ -108,7 +117,8 @@ async function pickWaypoint(page, t) {
   const s = await state(page);
   const [x, y] = s.drawn.waypointScreens[t];
   await page.mouse.click(x, y);
-  await waitFor(page, (t) => window.amendState.selected === t, t, `waypoint ${t} selected`);
+  // Selected, and drawn so: the cup's screen position a drag starts from is then the new one.
+  await waitFor(page, (t) => window.amendState.selected === t && window.amendState.drawn.selected === t, t, `waypoint ${t} selected`);
 }
 
 // Presses on the cup and moves the mouse `moves` times, each time waiting until the page has
@@ -323,6 +333,44 @@ async function main() {
     check(next.block.position === 1, "the next part begins with its goal");
     check(next.block.label !== studyStart.block.label, "the parts have different labels");
     check(consoleErrors.length === 0, `no errors in the page's console: ${consoleErrors.join("; ")}`);
+
+    // ---- a studio that asks for its access code ------------------------------------------
+    const code = "e2e-access-code-0123456789abcdef";
+    const gatedServer = await startServer(join(DIR, "access.sqlite"), code);
+    try {
+      check(gatedServer.link === `${gatedServer.url}?token=${code}`, `the printed link carries the code: ${gatedServer.link}`);
+      const gated = await browser.newPage();
+      const refused = await gated.goto(gatedServer.url);
+      check(refused.status() === 401, `the page without the code: ${refused.status()}`);
+      check((await refused.text()).includes("needs the link with its access code"), "the refusal says how to get in");
+      await gated.goto(gatedServer.link);
+      await waitFor(gated, () => window.amendState.ready, undefined, "the start screen, through the link");
+      check(!gated.url().includes("token="), `the code is kept off the address bar: ${gated.url()}`);
+      const cookies = await browser.cookies(gatedServer.url);
+      const cookie = cookies.find((c) => c.value === code);
+      check(cookie && cookie.httpOnly && cookie.sameSite === "Strict", `the code's cookie: ${JSON.stringify(cookies)}`);
+      await gated.click("#explore");
+      await idle(gated, "correct");
+      await gated.reload();
+      await idle(gated, "correct");
+      // The code lost (here: the cookie cleared), the next call is refused and the page says so.
+      await browser.clearCookies();
+      const s = await state(gated);
+      const [x, y] = s.drawn.cupScreen;
+      await gated.mouse.move(x, y);
+      await gated.mouse.down();
+      await gated.mouse.move(x + 10, y + 10);
+      await gated.mouse.move(x + 20, y + 20);
+      await gated.mouse.up();
+      await waitFor(gated, () => window.amendState.locked, undefined, "the page's message for a lost access code");
+      const shown = await gated.textContent("#locked");
+      check(shown.includes("This page needs the link with its access code from the experimenter's screen."), `the message: ${shown}`);
+      check(await gated.isVisible("#locked"), "the message is shown");
+      await gated.close();
+    } finally {
+      await kill(gatedServer);
+    }
+    log("access code: refused without it, let in by the link, the page's message when lost");
 
     result.study = {
       token: rated.token,

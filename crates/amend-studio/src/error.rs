@@ -20,6 +20,12 @@ pub enum StudioError {
         /// The cap, in bytes.
         limit: usize,
     },
+    /// A request without the studio's access token, or with another one (401).
+    #[error("{0}")]
+    Unauthorized(String),
+    /// A client that started more sessions than the limit allows (429).
+    #[error("{0}")]
+    TooManyRequests(String),
     /// A session, participant or route that does not exist (404).
     #[error("{0}")]
     NotFound(String),
@@ -80,6 +86,11 @@ pub enum StudioError {
     /// A request handler panicked (a bug; the server's log has the panic).
     #[error("internal error: the request failed unexpectedly")]
     Panicked,
+    /// A server asked to listen beyond loopback without an access token.
+    #[error(
+        "listening on {0}, beyond loopback, needs an access token: serve with amend_studio::serve_with and Access::for_address"
+    )]
+    Unprotected(std::net::SocketAddr),
     /// A study started with another number of scenes than its protocol names.
     #[error("internal error: {loaded} scenes loaded for a protocol of {expected}")]
     SceneCount {
@@ -105,6 +116,8 @@ impl StudioError {
         match self {
             StudioError::BadRequest(_) => StatusCode::BAD_REQUEST,
             StudioError::TooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            StudioError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
+            StudioError::TooManyRequests(_) => StatusCode::TOO_MANY_REQUESTS,
             StudioError::NotFound(_) => StatusCode::NOT_FOUND,
             StudioError::Conflict(_) => StatusCode::CONFLICT,
             StudioError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,

@@ -20,9 +20,11 @@
 //! a repeated-measures ANOVA on the norm.
 //!
 //! The server ([`routes::router`]) validates every request, caps bodies, serves only the page's
-//! embedded files and, by default, listens on loopback only.
+//! embedded files and, by default, listens on loopback only; beyond loopback every request
+//! needs the studio's access token and new sessions are rate-limited per client ([`access`]).
 #![warn(missing_docs)]
 
+pub mod access;
 pub mod analysis;
 mod app;
 pub mod assets;
@@ -41,32 +43,49 @@ use std::future::Future;
 use std::net::SocketAddr;
 use std::sync::Arc;
 
+pub use access::{Access, AccessToken, HostCheck};
 pub use app::{App, StudioConfig, resolve_scene};
 pub use error::{Result, StudioError};
 pub use protocol::{Instruction, PAPER_PROTOCOL, Protocol};
-pub use routes::{HostCheck, router};
+pub use routes::router;
 
-/// Serves the studio on `listener` until `shutdown` completes. Loopback listeners accept only
-/// the loopback host names.
+/// Serves the studio on a loopback `listener` until `shutdown` completes, accepting only the
+/// loopback host names and needing no token, as [`Access::for_address`] gives for loopback. A
+/// listener beyond loopback is refused ([`StudioError::Unprotected`]): it needs a token, which
+/// [`serve_with`] takes.
 pub async fn serve(
     listener: tokio::net::TcpListener,
     app: App,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> Result<()> {
-    let address: SocketAddr = listener.local_addr().map_err(|source| StudioError::Io {
-        context: "cannot read the listening address".into(),
-        source,
-    })?;
-    let hosts = if address.ip().is_loopback() {
-        HostCheck::loopback(address.port())
-    } else {
-        HostCheck::Any
-    };
-    axum::serve(listener, router(Arc::new(app), hosts))
+    let address = local_address(&listener)?;
+    if !address.ip().is_loopback() {
+        return Err(StudioError::Unprotected(address));
+    }
+    serve_with(listener, app, Access::for_address(address, None)?, shutdown).await
+}
+
+/// Serves the studio on `listener` under `access` until `shutdown` completes. Each request
+/// knows its client's address (the limit on new sessions counts per address).
+pub async fn serve_with(
+    listener: tokio::net::TcpListener,
+    app: App,
+    access: Access,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> Result<()> {
+    let service = router(Arc::new(app), access).into_make_service_with_connect_info::<SocketAddr>();
+    axum::serve(listener, service)
         .with_graceful_shutdown(shutdown)
         .await
         .map_err(|source| StudioError::Io {
             context: "the server stopped".into(),
             source,
         })
+}
+
+fn local_address(listener: &tokio::net::TcpListener) -> Result<SocketAddr> {
+    listener.local_addr().map_err(|source| StudioError::Io {
+        context: "cannot read the listening address".into(),
+        source,
+    })
 }

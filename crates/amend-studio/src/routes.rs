@@ -15,6 +15,8 @@ use axum::routing::{get, post};
 use serde::Serialize;
 use tower_http::catch_panic::CatchPanicLayer;
 
+use crate::access::{self, Guard};
+pub use crate::access::{Access, HostCheck};
 use crate::app::{App, blocking};
 use crate::assets;
 use crate::error::{Result, StudioError};
@@ -25,30 +27,10 @@ use crate::session::{
 };
 use crate::store::{SessionSummary, Store};
 
-/// Which `Host` headers to accept. A page on another site can point its own host name at
-/// 127.0.0.1 (DNS rebinding) and would then reach the studio; refusing host names the studio
-/// was not opened under stops that.
-#[derive(Debug, Clone)]
-pub enum HostCheck {
-    /// Accept any host (the studio was told to listen beyond loopback, or in tests).
-    Any,
-    /// Accept only these `Host` values (e.g. `127.0.0.1:8080`, `localhost:8080`).
-    Only(Vec<String>),
-}
-
-impl HostCheck {
-    /// The host names a loopback studio on `port` is reached by.
-    pub fn loopback(port: u16) -> Self {
-        HostCheck::Only(vec![
-            format!("127.0.0.1:{port}"),
-            format!("localhost:{port}"),
-            format!("[::1]:{port}"),
-        ])
-    }
-}
-
-/// The studio's router.
-pub fn router(app: Arc<App>, hosts: HostCheck) -> Router {
+/// The studio's router, with its access rules in front of every route: the host check, the
+/// token (if `access` needs one) and the limit on new sessions (if it has one). A
+/// [`HostCheck`] alone is an [`Access`] without token or limit.
+pub fn router(app: Arc<App>, access: impl Into<Access>) -> Router {
     let api = Router::new()
         .route("/", get(|| async { assets::serve("index.html") }))
         .route("/assets/{name}", get(asset))
@@ -72,37 +54,12 @@ pub fn router(app: Arc<App>, hosts: HostCheck) -> Router {
         })
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .with_state(app);
-    let hosts = Arc::new(hosts);
+    let guard = Arc::new(Guard::new(access.into()));
     api.layer(middleware::from_fn(move |request: Request, next: Next| {
-        let hosts = Arc::clone(&hosts);
-        async move { check_host(&hosts, request, next).await }
+        let guard = Arc::clone(&guard);
+        async move { access::check(&guard, request, next).await }
     }))
     .layer(CatchPanicLayer::custom(panic_response))
-}
-
-async fn check_host(hosts: &HostCheck, request: Request, next: Next) -> Response {
-    if let HostCheck::Only(allowed) = hosts {
-        let host = request
-            .headers()
-            .get(header::HOST)
-            .and_then(|h| h.to_str().ok());
-        if let Some(host) = host
-            && !allowed.iter().any(|a| a.eq_ignore_ascii_case(host))
-        {
-            return (
-                StatusCode::MISDIRECTED_REQUEST,
-                Json(serde_json::json!({
-                    "error": format!(
-                        "host '{}' is not this studio's address (open it at http://{})",
-                        host.chars().take(80).collect::<String>(),
-                        allowed[0]
-                    )
-                })),
-            )
-                .into_response();
-        }
-    }
-    next.run(request).await
 }
 
 fn panic_response(_: Box<dyn Any + Send + 'static>) -> Response {

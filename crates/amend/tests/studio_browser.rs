@@ -1,9 +1,10 @@
 //! `amend studio` in a real browser: crates/amend-studio/e2e/studio.test.mjs drives Debian's
 //! Chromium through the page (pick a waypoint, drag the cup, switch the norm, correct, correct
 //! under the adaptive interpretation and answer its query, run a study session, rate, kill the
-//! server with SIGKILL, restart it and resume). This test runs
-//! that script on the `amend` binary under test and checks what the page drew against the
-//! database and against `amend extrapolate` on the same plan and correction.
+//! server with SIGKILL, restart it and resume; then a studio that asks for an access code:
+//! refused without the printed link, let in by it, the page's message when the code is lost).
+//! This test runs that script on the `amend` binary under test and checks what the page drew
+//! against the database and against `amend extrapolate` on the same plan and correction.
 //!
 //! Needs Chromium at /usr/bin/chromium (or $CHROMIUM) and `npm ci` in crates/amend-studio/e2e;
 //! `scripts/test` (and so `.ci/run`) installs both. Set AMEND_E2E=0 to skip it. AMEND_SCREENSHOTS=DIR keeps the

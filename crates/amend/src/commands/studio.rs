@@ -2,9 +2,10 @@
 
 use std::io::Write;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::num::NonZeroU32;
 use std::path::PathBuf;
 
-use amend_studio::{App, Protocol, StudioConfig};
+use amend_studio::{Access, AccessToken, App, Protocol, StudioConfig};
 use anyhow::{Context, Result};
 
 /// Start the studio: a local web page to correct the robot and run the paper's user study.
@@ -14,10 +15,20 @@ use anyhow::{Context, Result};
 /// interrupted by a crash or a restart resumes where it stopped. docs/STUDIO.md describes the
 /// page, study mode and the protocol file.
 ///
+/// For a browser on another machine of a lab network: --host with this machine's address (or
+/// 0.0.0.0). The studio then asks every request for an access code and prints the link that
+/// carries it (http://ADDR:PORT/?token=...): open that link in the participant's browser.
+/// Without the code nothing is served, not even the page. The connection is plain HTTP, not
+/// encrypted: anyone who can watch the network's traffic can read the code and the study data,
+/// so use it on a trusted lab network only, or reach a loopback studio through an SSH tunnel
+/// instead (docs/STUDIO.md, "Across a lab network").
+///
 /// Examples:
 ///   amend studio                                   # http://127.0.0.1:8765/, amend-studio.sqlite
 ///   amend studio --scene study-conflict --port 9000
 ///   amend studio --protocol my-study.toml --db my-study.sqlite
+///   amend studio --host 0.0.0.0                    # prints http://...:8765/?token=...
+///   AMEND_STUDIO_TOKEN=$(openssl rand -hex 16) amend studio --host 192.168.1.20
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment)]
 pub struct Args {
@@ -33,10 +44,24 @@ pub struct Args {
     #[arg(long, value_name = "FILE", default_value = "amend-studio.sqlite")]
     db: PathBuf,
 
-    /// Listen on this address instead of 127.0.0.1. Any other than loopback lets every machine
-    /// that reaches this one use the studio, without a password.
+    /// Listen on this address instead of 127.0.0.1. Any other than loopback needs an access
+    /// token in every request (one is made and printed in the link unless --token gives it),
+    /// and limits new sessions per client (--sessions-per-minute). Plain HTTP: for a trusted
+    /// lab network only.
     #[arg(long, value_name = "ADDR")]
     host: Option<IpAddr>,
+
+    /// The access token, instead of a fresh one at every start (so a restart keeps the
+    /// participant's link working); on loopback, asks for it too. 32 to 128 letters, digits,
+    /// '-', '_', '.' or '~', e.g. from `openssl rand -hex 16`. The environment variable
+    /// AMEND_STUDIO_TOKEN gives it without showing it in the process list.
+    #[arg(long, value_name = "TOKEN")]
+    token: Option<String>,
+
+    /// At most N new sessions a minute from one client address; beyond it 429 (default 10
+    /// beyond loopback; no limit on loopback unless given).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    sessions_per_minute: Option<u32>,
 
     /// The study protocol (TOML; default: the paper's design, protocols/paper.toml).
     #[arg(long, value_name = "FILE")]
@@ -50,6 +75,13 @@ pub fn run(args: Args) -> Result<()> {
         None => (Protocol::paper(), None),
     };
     let host = args.host.unwrap_or(IpAddr::V4(Ipv4Addr::LOCALHOST));
+    let token = match (&args.token, std::env::var("AMEND_STUDIO_TOKEN")) {
+        (Some(text), _) => Some(AccessToken::parse(text).context("--token")?),
+        (None, Ok(text)) if !text.is_empty() => {
+            Some(AccessToken::parse(&text).context("AMEND_STUDIO_TOKEN")?)
+        }
+        _ => None,
+    };
     let app = App::new(StudioConfig {
         protocol,
         protocol_dir,
@@ -65,9 +97,14 @@ pub fn run(args: Args) -> Result<()> {
             .await
             .with_context(|| format!("cannot listen on {host}:{}", args.port))?;
         let address = listener.local_addr()?;
+        let mut access = Access::for_address(address, token)?;
+        if let Some(n) = args.sessions_per_minute.and_then(NonZeroU32::new) {
+            access = access.with_sessions_per_minute(n);
+        }
         if !host.is_loopback() {
             eprintln!(
-                "warning: listening on {host}, not loopback: anyone who can reach this machine can open the studio and read or change study data (there is no password)"
+                "note: listening on {host}, beyond loopback: every request needs the access code in the link below, and each client may start at most {} sessions a minute. The connection is plain HTTP (not encrypted): use it on a trusted lab network only (or an SSH tunnel to a loopback studio: docs/STUDIO.md)",
+                access.sessions_per_minute().map_or(0, NonZeroU32::get)
             );
         }
         let shown = if host.is_unspecified() {
@@ -76,12 +113,19 @@ pub fn run(args: Args) -> Result<()> {
             address
         };
         let mut out = std::io::stdout().lock();
-        writeln!(out, "amend studio: http://{shown}/")?;
+        writeln!(out, "amend studio: {}", access.url(shown))?;
+        if host.is_unspecified() {
+            writeln!(
+                out,
+                "listening on every address of this machine: from another one, put this machine's address in place of {}",
+                shown.ip()
+            )?;
+        }
         writeln!(out, "database: {}", args.db.display())?;
         writeln!(out, "stop with Ctrl-C")?;
         out.flush()?;
         drop(out);
-        amend_studio::serve(listener, app, shutdown_signal()).await?;
+        amend_studio::serve_with(listener, app, access, shutdown_signal()).await?;
         Ok(())
     })
 }
