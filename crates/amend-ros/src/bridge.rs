@@ -629,7 +629,7 @@ impl Bridge {
     /// The lesson's outcome at wall time `now`: the teacher back, and on success the new plan,
     /// followed from the corrected waypoint's time; on failure the old plan, from there.
     pub fn learned(&mut self, now: f64, teacher: Teacher, outcome: Result<Learned, String>) {
-        let Phase::Learning { motion, waypoint } = self.phase.clone() else {
+        let Phase::Learning { waypoint, .. } = self.phase else {
             self.teacher = Some(teacher);
             return;
         };
@@ -649,7 +649,6 @@ impl Bridge {
             .as_ref()
             .map_or_else(|| self.start.clone(), |l| l.q.clone());
         // The corrected waypoint's time on the (new) plan's own timing.
-        let _ = motion;
         let entry = self.duration() * waypoint as f64 / (self.plan.len() - 1) as f64;
         self.execute(now, entry, &q);
     }

@@ -173,7 +173,8 @@ pub fn run(args: Args) -> Result<()> {
         .build()
         .context("cannot start the async runtime")?;
     let json = args.json;
-    let summary = runtime.block_on(amend_ros::run::<Ros1>(
+    // The summary is the last event, `stopped`.
+    runtime.block_on(amend_ros::run::<Ros1>(
         config,
         super::studio::shutdown_signal(),
         |event| {
@@ -183,10 +184,10 @@ pub fn run(args: Args) -> Result<()> {
             } else {
                 format!("amend ros: {}", line(event))
             };
+            // A closed stdout must not stop the loop that commands the arm.
             let _ = writeln!(out, "{text}");
             let _ = out.flush();
         },
     ))?;
-    let _ = summary;
     Ok(())
 }
