@@ -42,9 +42,11 @@ impl Rbf {
         while reach <= MAX_TABLE && Self::formula(sigma, reach) != 0.0 {
             reach += 1;
         }
+        // At least two entries: for a sigma so small (below about 0.027) that the kernel is 0 at
+        // distance 1, the second is that 0 (the kernel is then the identity).
         let len = reach.clamp(2, MAX_TABLE);
         let table: Arc<[f64]> = (0..len).map(|d| Self::formula(sigma, d)).collect();
-        debug_assert!(table.iter().all(|v| v.is_normal()));
+        debug_assert!(table.iter().all(|v| v.is_normal() || *v == 0.0));
         Ok(Self {
             sigma,
             table,
@@ -59,6 +61,11 @@ impl Rbf {
 
     /// exp(-d^2 / (2 sigma^2)), flushed to 0 below the smallest normal f64.
     fn formula(sigma: f64, distance: usize) -> f64 {
+        // exp(0) = 1 whatever sigma; said outright, since 2 sigma^2 underflows to 0 for
+        // sigma < 1e-154 and 0 / 0 is NaN.
+        if distance == 0 {
+            return 1.0;
+        }
         let d = distance as f64;
         let g = (-(d * d) / (2.0 * sigma * sigma)).exp();
         if g < f64::MIN_POSITIVE { 0.0 } else { g }
@@ -161,6 +168,31 @@ mod tests {
                 assert_eq!(rbf.kernel(d, 0), expected);
             }
         }
+    }
+
+    /// Found by the long fuzzing campaign (`rbf:35e-324`: a NaN diagonal, 0 / 0, which a debug
+    /// build caught): a sigma so small that the kernel vanishes at distance 1 is the identity,
+    /// Euclidean extrapolation.
+    #[test]
+    fn a_vanishing_width_is_the_identity() {
+        for sigma in [5e-324, 1e-300, 1e-3, 0.02] {
+            let rbf = Rbf::new(sigma).unwrap();
+            assert_eq!(rbf.kernel(0, 0), 1.0);
+            assert_eq!(rbf.kernel(0, 1), 0.0);
+            assert_eq!(rbf.kernel(3, 9), 0.0);
+        }
+        let xi = crate::Trajectory::new(vec![vec![0.0]; 7]).unwrap();
+        let c = [crate::Correction::new(3, vec![1.0])];
+        let tiny = crate::extrapolate(
+            &xi,
+            &c,
+            &crate::Norm::rbf(5e-324).unwrap(),
+            crate::Goal::Fixed,
+        )
+        .unwrap();
+        let euclidean =
+            crate::extrapolate(&xi, &c, &crate::Norm::euclidean(), crate::Goal::Fixed).unwrap();
+        assert_eq!(tiny, euclidean);
     }
 
     #[test]
