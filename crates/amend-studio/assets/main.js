@@ -1,10 +1,19 @@
 // The studio page: loads a session, draws the scene, lets the person pick a waypoint and drag
 // the cup (or move joints), shows the extrapolated trajectory live, commits corrections and
 // collects the study's ratings. Its state is exposed as window.amendState for tests.
+//
+// Placing the cup precisely: the cup and the paths cast shadows on the table with lines down
+// to them; top and side views are a button away, and while the cup is dragged a small top
+// (or side) view shows in a corner; the cup moves along the table or straight up and down (a
+// toggle over the view; Shift switches while held, also mid-drag); the arm turns translucent
+// while a correction is in progress; the cup is labelled with its waypoint and height, and the
+// dot a click would pick is ringed. A press is a click only if it never came CLICK_PIXELS or
+// more from where it began: anything else is a drag, wherever it is released.
 
 import { ACCESS_MESSAGE, api, onDenied } from "./api.js";
-import { OrbitCamera, intersectPlane } from "./camera.js";
+import { OrbitCamera, TOP_PITCH, closestOnVertical, intersectPlane } from "./camera.js";
 import { vec3 } from "./math.js";
+import { dropLines, pathShadow } from "./meshes.js";
 import { beliefBars, button, card, el, likert, startScreen, weightBars } from "./panels.js";
 import { Renderer } from "./renderer.js";
 
@@ -26,9 +35,20 @@ const COLORS = {
   handle: [1.0, 0.78, 0.1, 0.28],
   cup: [0.97, 0.97, 0.96, 1],
   grid: [0.72, 0.75, 0.8, 1],
+  drop: [0.86, 0.6, 0.05, 1],
+  cupShadow: [0.12, 0.12, 0.14, 0.28],
+  hover: [0.12, 0.15, 0.19, 1],
 };
 const ANIMATION_MS = 2200;
 const HANDLE_PIXELS = 30;
+// A press that never comes this far from where it began is a click; any other is a drag.
+const CLICK_PIXELS = 4;
+// A click picks the nearest dot within this distance.
+const PICK_PIXELS = 16;
+// Shadows lie this far above the surface they fall on (drawn over the laptop's zone ring).
+const SHADOW_LIFT = 0.002;
+// The table's legs stand on a floor this far below its top.
+const FLOOR_DEPTH = 0.75;
 
 const canvas = document.getElementById("scene");
 const panel = document.getElementById("panel");
@@ -37,6 +57,12 @@ const hint = document.getElementById("hint");
 const toast = document.getElementById("toast");
 const start = document.getElementById("start");
 const legend = document.getElementById("legend");
+const overlayTop = document.getElementById("overlay-top");
+const toolbar = document.getElementById("toolbar");
+const planeGroup = document.getElementById("plane-group");
+const insetFrame = document.getElementById("inset");
+const insetCaption = document.getElementById("inset-caption");
+const cupLabel = document.getElementById("cup-label");
 
 // Everything a test needs to see what the page shows.
 const amendState = {
@@ -57,6 +83,9 @@ const amendState = {
   error: null,
   locked: false,
   frames: 0,
+  camera: null,
+  dragPlane: "table",
+  dragTarget: null,
   latencies: { drag: [], dragServer: [], commit: [], commitPlan: [] },
 };
 window.amendState = amendState;
@@ -77,8 +106,19 @@ let commitClock = null;
 let ratings = {};
 let statements = [];
 let scheduled = false;
+// The drag-plane toggle ("table": along the table; "vertical": straight up and down), and
+// whether Shift is held, which switches to the other while held.
+let planeSetting = "table";
+let shiftHeld = false;
+// The dot a click at the pointer would pick (ringed), and the inset's camera while the cup is
+// dragged.
+let hovered = null;
+let insetCamera = null;
 
+// Draws a frame soon. Until it is drawn, amendState.animating says the page is not yet showing
+// its state.
 function schedule() {
+  amendState.animating = true;
   if (!scheduled) {
     scheduled = true;
     requestAnimationFrame(frame);
@@ -123,11 +163,46 @@ function currentArm(now) {
   return waypointPose(view.plan, selected);
 }
 
+function tableTop() {
+  const table = view.scene.boxes[0];
+  return table.centre[2] + table.half_extents[2];
+}
+
+// The highest surface under (x, y): a box's top (the table, the laptop, an object), else the
+// floor. Returns its height and its label.
+function surfaceAt(x, y) {
+  let best = null;
+  for (const b of view.scene.boxes) {
+    const [cx, cy, cz] = b.centre, [hx, hy, hz] = b.half_extents;
+    if (Math.abs(x - cx) <= hx && Math.abs(y - cy) <= hy && (!best || cz + hz > best.z)) best = { z: cz + hz, label: b.label };
+  }
+  return best || { z: tableTop() - FLOOR_DEPTH, label: "floor" };
+}
+
+const surfaceZ = (x, y) => surfaceAt(x, y).z;
+
+// A path's colour on the table: its own, dimmed towards the table's.
+function shadowColor(color) {
+  return [0, 1, 2].map((k) => 0.85 * (0.42 * color[k] + 0.58 * COLORS.table[k])).concat(1);
+}
+
+// The path's shadow on the surfaces below it and, with `drops`, a line from every waypoint
+// down to its shadow.
+function shadow(points, color, half, drops = true) {
+  renderer.flat(pathShadow(points, surfaceZ, half, half * 1.7, SHADOW_LIFT), shadowColor(color));
+  if (drops) renderer.flat(dropLines(points, surfaceZ), [color[0], color[1], color[2], 0.4], true);
+}
+
+// Whether a correction is in progress: the cup moved and not yet committed, or being dragged.
+function correcting() {
+  return Boolean(view) && view.phase === "correct" && !animation;
+}
+
 function drawScene(now) {
   const r = renderer;
   const table = view.scene.boxes[0];
-  const top = table.centre[2] + table.half_extents[2];
-  const floor = top - 0.75;
+  const top = tableTop();
+  const floor = top - FLOOR_DEPTH;
   r.grid(table.centre[0], table.centre[1], floor, 2.0, COLORS.grid);
   for (const b of view.scene.boxes) {
     if (b.label === "table") {
@@ -152,49 +227,179 @@ function drawScene(now) {
   const base = view.scene.base;
   r.cylinder([base[0], base[1], base[2]], [base[3], base[4], base[5]], base[6], COLORS.base, "cup");
 
+  const shadows = [];
   const goalShown = view.goal && (showGoal || view.phase === "goal");
-  if (goalShown) r.path(view.goal.tips, 0.007, COLORS.goal, 0.012);
+  if (goalShown) {
+    r.path(view.goal.tips, 0.007, COLORS.goal, 0.012);
+    shadow(view.goal.tips, COLORS.goal, 0.005, view.phase === "goal");
+    shadows.push("goal");
+  }
   const planShown = view.phase !== "goal";
+  const draggable = correcting();
   if (planShown) {
     r.path(view.plan.tips, 0.008, COLORS.plan, 0.014);
+    shadow(view.plan.tips, COLORS.plan, 0.006);
+    shadows.push("plan");
     if (selected !== null && view.phase === "correct") r.sphere(view.plan.tips[selected], 0.022, COLORS.selected);
   }
   const asking = view.phase === "ask" && view.query;
   const corrected = asking ? null : preview ? { tips: preview.tips, waypoints: preview.corrected.waypoints } : view.corrected;
-  if (corrected && planShown) r.path(corrected.tips, 0.008, COLORS.corrected, 0.012);
+  if (corrected && planShown) {
+    r.path(corrected.tips, 0.008, COLORS.corrected, 0.012);
+    shadow(corrected.tips, COLORS.corrected, 0.006);
+    shadows.push("corrected");
+  }
   if (asking) {
     // The first wider, beneath: where the two coincide, both stay visible.
-    view.query.options.forEach((option, k) => r.path(option.tips, k === 0 ? 0.012 : 0.006, COLORS.options[k], k === 0 ? 0.016 : 0.01));
+    view.query.options.forEach((option, k) => {
+      r.path(option.tips, k === 0 ? 0.012 : 0.006, COLORS.options[k], k === 0 ? 0.016 : 0.01);
+      shadow(option.tips, COLORS.options[k], k === 0 ? 0.008 : 0.004, false);
+      shadows.push(`option-${k}`);
+    });
     r.sphere(view.query.options[0].tips[view.query.waypoint], 0.02, COLORS.selected);
   }
 
   const arm = currentArm(now);
-  r.arm(arm, COLORS.arm, COLORS.joint);
+  // Translucent while a correction is in progress, so it hides no part of the paths.
+  const ghost = draggable && Boolean(preview || pointer?.kind === "cup");
+  r.arm(arm, COLORS.arm, COLORS.joint, ghost);
   r.cup(arm.tip, arm.cup_axis, COLORS.cup);
-  const draggable = view.phase === "correct" && !animation;
-  if (draggable) r.sphere(arm.tip, pointer?.kind === "cup" ? 0.075 : 0.065, COLORS.handle);
-  return { corrected, arm, planShown };
+  // The cup's drop line and shadow on the surface under it.
+  const under = surfaceAt(arm.tip[0], arm.tip[1]);
+  const bottom = vec3.add(arm.tip, vec3.scale(vec3.normalize(arm.cup_axis), -0.035));
+  const foot = [arm.tip[0], arm.tip[1], under.z];
+  if (bottom[2] > under.z) r.cylinder(foot, bottom, 0.003, COLORS.drop);
+  r.disc(foot[0], foot[1], under.z + 2 * SHADOW_LIFT, 0.04, COLORS.cupShadow, false);
+  if (draggable) {
+    r.disc(foot[0], foot[1], under.z + 3 * SHADOW_LIFT, 0.046, COLORS.selected, true);
+    r.sphere(arm.tip, pointer?.kind === "cup" ? 0.075 : 0.065, COLORS.handle);
+    // The waypoint being corrected: from its place on the plan to the cup.
+    const from = view.plan.tips[selected];
+    if (preview && vec3.length(vec3.sub(arm.tip, from)) > 0.01) r.cylinder(from, arm.tip, 0.002, COLORS.selected);
+    if (hovered !== null && pointer === null) r.marker(view.plan.tips[hovered], 0.03, COLORS.hover, camera);
+  }
+  return { corrected, arm, planShown, ghost, under, foot, shadows };
 }
 
-// Page coordinates of world point p, given the canvas's bounding rectangle.
-function screenOf(rect, p) {
-  const [x, y] = camera.project(p);
+// Points the top and side views frame: the table's top (with `table`), the laptop's zone,
+// the base, the paths and the cup, and where they drop to.
+function framePoints(table) {
+  const points = [];
+  const top = tableTop();
+  for (const b of view.scene.boxes) {
+    const [cx, cy] = b.centre;
+    if (b.label === "table" && table) for (const sx of [-1, 1]) for (const sy of [-1, 1]) points.push([cx + sx * b.half_extents[0], cy + sy * b.half_extents[1], top]);
+    if (b.label === "laptop" && b.radius) for (const sx of [-1, 1]) for (const sy of [-1, 1]) points.push([cx + sx * b.radius, cy + sy * b.radius, top]);
+  }
+  const base = view.scene.base;
+  points.push([base[0], base[1], base[2]], [base[3], base[4], base[5]]);
+  const tips = [...view.plan.tips, cupPosition()];
+  if (preview) tips.push(...preview.tips);
+  if (view.goal && (showGoal || view.phase === "goal")) tips.push(...view.goal.tips);
+  for (const p of tips) points.push(p, [p[0], p[1], surfaceZ(p[0], p[1])]);
+  return points;
+}
+
+// The top and side views look at the path from its far side, towards the robot: the path in
+// front of the arm, the start on the right as in the first view.
+function presetYaw() {
+  const tips = view.plan.tips;
+  const cx = tips.reduce((s, p) => s + p[0], 0) / tips.length;
+  const cy = tips.reduce((s, p) => s + p[1], 0) / tips.length;
+  const base = view.scene.base;
+  return Math.atan2(cy - base[1], cx - base[0]);
+}
+
+function setPreset(kind) {
+  if (!view) return;
+  if (kind === "default") camera.reset();
+  else {
+    camera.fit(framePoints(true), presetYaw(), kind === "top" ? TOP_PITCH : 0, 1.1);
+    // Clear of the legend and the toolbar over the view's top.
+    const covered = Math.max(0, overlayTop.getBoundingClientRect().bottom - canvas.getBoundingClientRect().top + 6);
+    if (covered < camera.height / 2) {
+      camera.halfHeight *= camera.height / (camera.height - covered);
+      camera.update();
+      camera.pan(0, covered / 2);
+    }
+    camera.preset = kind;
+  }
+  hovered = null;
+  refreshToolbar();
+  schedule();
+}
+
+// The inset while dragging: from above when the cup moves along the table, from the side when
+// it moves up and down, in the direction the main view faces (so the mouse moves the same way
+// in both); the other one if the main view already is that one.
+function makeInset(mode) {
+  let kind = mode === "table" ? "top" : "side";
+  if (kind === "top" && camera.pitch > 1.3) kind = "side";
+  else if (kind === "side" && Math.abs(camera.pitch) < 0.15) kind = "top";
+  // Measured shown; the frame shows it from the cup's first move.
+  const hidden = insetFrame.hidden;
+  insetFrame.hidden = false;
+  const frame = insetFrame.getBoundingClientRect();
+  insetFrame.hidden = hidden;
+  const inset = new OrbitCamera();
+  inset.resize(frame.width - 2, frame.height - 2);
+  inset.fit(framePoints(false), camera.yaw, kind === "top" ? TOP_PITCH : 0, 1.25);
+  inset.preset = kind;
+  return inset;
+}
+
+// Page coordinates of world point p, given the canvas's bounding rectangle (or the inset's
+// top left and its camera).
+function screenOf(rect, p, from = camera) {
+  const [x, y] = from.project(p);
   return [rect.left + x, rect.top + y];
 }
 
 function frame(now) {
   scheduled = false;
-  if (!view) return;
+  if (!view) {
+    amendState.animating = false;
+    return;
+  }
   camera.resize(canvas.clientWidth, canvas.clientHeight);
   renderer.begin(camera);
   const planDrawn = view.plan;
-  const { corrected, arm, planShown } = drawScene(now);
+  const { corrected, arm, planShown, ghost, under, foot, shadows } = drawScene(now);
   renderer.end();
+  let inset = null;
+  // The inset from the cup's first move to its release (a click on the cup shows none).
+  if (pointer?.kind === "cup" && pointer.last && insetCamera) {
+    insetFrame.hidden = false;
+    insetCaption.textContent = insetCamera.preset === "top" ? "Top view" : "Side view";
+    const c = canvas.getBoundingClientRect(), f = insetFrame.getBoundingClientRect();
+    const area = { left: f.left - c.left + 1, top: f.top - c.top + 1, width: f.width - 2, height: f.height - 2 };
+    insetCamera.resize(area.width, area.height);
+    renderer.inset(insetCamera, area);
+    inset = { view: insetCamera.preset, rect: [f.left, f.top, f.width, f.height], cup: screenOf({ left: f.left + 1, top: f.top + 1 }, arm.tip, insetCamera) };
+  } else {
+    insetFrame.hidden = true;
+  }
   const measuring = (preview && !preview.drawnAt) || (commitClock && commitClock.view === view);
   if (measuring) renderer.gl.finish();
   const drawnAt = performance.now();
   const rect = canvas.getBoundingClientRect();
+  const cupScreen = screenOf(rect, arm.tip);
+  const labelled = correcting() && selected !== null;
+  cupLabel.hidden = !labelled;
+  if (labelled) {
+    const height = arm.tip[2] - under.z;
+    const where = under.label === "floor" ? "off the table" : `${height.toFixed(2)} m above the ${under.label === "laptop" ? "laptop" : "table"}`;
+    if (cupLabel.dataset.text !== `${selected}|${where}`) {
+      cupLabel.dataset.text = `${selected}|${where}`;
+      cupLabel.replaceChildren(el("b", { text: `Waypoint ${selected}` }), el("span", { text: where }));
+    }
+    cupLabel.style.left = `${cupScreen[0] - rect.left + 26}px`;
+    cupLabel.style.top = `${cupScreen[1] - rect.top - 44}px`;
+  }
+  refreshToolbar();
   amendState.frames += 1;
+  amendState.camera = camera.snapshot();
+  amendState.dragPlane = dragPlane();
   amendState.drawn = {
     phase: view.phase,
     plan: planShown ? planDrawn.tips : null,
@@ -205,8 +410,16 @@ function frame(now) {
     options: view.phase === "ask" && view.query ? view.query.options.map((o) => o.tips) : null,
     selected,
     cup: arm.tip,
-    cupScreen: screenOf(rect, arm.tip),
+    cupScreen,
     waypointScreens: view.plan.tips.map((tip) => screenOf(rect, tip)),
+    armTranslucent: ghost,
+    shadows,
+    cupFoot: foot,
+    cupFootScreen: screenOf(rect, foot),
+    surface: under.label,
+    label: labelled ? [...cupLabel.children].map((c) => c.textContent).join(", ") : null,
+    hovered: pointer === null && correcting() ? hovered : null,
+    inset,
   };
   amendState.ready = true;
   amendState.animating = Boolean(animation) || scheduled;
@@ -246,6 +459,7 @@ function setView(next, animate) {
   if (selected === null || selected > n - 2 || blockChanged) selected = Math.floor(n / 2);
   amendState.selected = selected;
   if (view.norms && !norm) norm = view.norms[0];
+  hovered = null;
   preview = null;
   amendState.preview = null;
   if (animate) {
@@ -358,68 +572,176 @@ function cupPosition() {
   return preview ? preview.pose.tip : view.plan.tips[selected];
 }
 
+// The dot a click at canvas point (x, y) picks: the nearest interior one within PICK_PIXELS;
+// on the cup's handle, not the selected one (a click there is on the cup).
+function pickAt(x, y, onCup) {
+  let best = null;
+  view.plan.tips.forEach((tip, t) => {
+    if (t === 0 || t === view.plan.tips.length - 1) return;
+    const [sx, sy] = camera.project(tip);
+    const d = Math.hypot(sx - x, sy - y);
+    if (d < PICK_PIXELS && (!best || d < best.d)) best = { t, d };
+  });
+  return best && !(onCup && best.t === selected) ? best.t : null;
+}
+
+function overCup(x, y) {
+  const [cx, cy] = camera.project(cupPosition());
+  return Math.hypot(cx - x, cy - y) < HANDLE_PIXELS;
+}
+
+// The plane the cup moves in now: the toggle's, or the other while Shift is held.
+function dragPlane() {
+  return shiftHeld ? (planeSetting === "table" ? "vertical" : "table") : planeSetting;
+}
+
+// (Re)starts moving the cup from `origin` with the pointer where it is now, in the current
+// plane. Along the table: where the pointer's ray meets the horizontal plane through the cup
+// (or, seen edge-on, right and away by the pointer's motion); up and down: the point of the
+// vertical line through the cup nearest the ray (or, seen from straight above, by the pointer's
+// vertical motion). Called at the press and whenever the plane changes mid-drag, so the cup
+// never jumps.
+function anchorCup(p, origin) {
+  const mode = dragPlane();
+  const ray = camera.ray(p.x, p.y);
+  Object.assign(p, { mode, origin, anchorX: p.x, anchorY: p.y, scale: camera.metresPerPixel(origin), map: "screen" });
+  if (mode === "table") {
+    const hit = Math.abs(ray.direction[2]) > 0.12 ? intersectPlane(ray, origin, [0, 0, 1]) : null;
+    if (hit) Object.assign(p, { map: "plane", offset: vec3.sub(origin, hit) });
+  } else {
+    const s = closestOnVertical(ray, origin);
+    if (s !== null) Object.assign(p, { map: "line", s0: s });
+  }
+  insetCamera = makeInset(mode);
+}
+
+// Where the cup goes with the pointer at (x, y); its height stays along the table, its place
+// over the table stays up and down (exactly).
+function cupTarget(p, x, y) {
+  const [ox, oy, oz] = p.origin;
+  const dx = x - p.anchorX, dy = y - p.anchorY;
+  if (p.mode === "table") {
+    if (p.map === "plane") {
+      const hit = intersectPlane(camera.ray(x, y), p.origin, [0, 0, 1]);
+      return hit ? [hit[0] + p.offset[0], hit[1] + p.offset[1], oz] : null;
+    }
+    const { right, away } = camera.axes();
+    return [ox + (right[0] * dx - away[0] * dy) * p.scale, oy + (right[1] * dx - away[1] * dy) * p.scale, oz];
+  }
+  if (p.map === "line") {
+    const s = closestOnVertical(camera.ray(x, y), p.origin);
+    return s === null ? null : [ox, oy, oz + s - p.s0];
+  }
+  return [ox, oy, oz - dy * p.scale];
+}
+
+// The plane changed (the toggle, or Shift pressed or released): a drag goes on in the new one
+// from where the cup is.
+function planeChanged() {
+  if (pointer?.kind === "cup") anchorCup(pointer, pointer.last || cupPosition());
+  amendState.dragPlane = dragPlane();
+  refreshToolbar();
+  schedule();
+}
+
+function setShift(held) {
+  if (held === shiftHeld) return;
+  shiftHeld = held;
+  planeChanged();
+}
+
+function setPlane(plane) {
+  planeSetting = plane;
+  planeChanged();
+}
+
+function setHover(t) {
+  if (t === hovered) return;
+  hovered = t;
+  schedule();
+}
+
 canvas.addEventListener("pointerdown", (e) => {
   if (!view) return;
   const [x, y] = canvasPoint(e);
-  const moved = { x, y, startX: x, startY: y, id: e.pointerId, kind: "orbit" };
-  if (view.phase === "correct" && !animation && e.button === 0) {
-    const cup = cupPosition();
-    const [cx, cy] = camera.project(cup);
-    if (Math.hypot(cx - x, cy - y) < HANDLE_PIXELS) {
-      const eye = camera.eye();
-      const forward = vec3.normalize(vec3.sub(cup, eye));
-      const normal = e.shiftKey ? vec3.normalize([forward[0], forward[1], 0]) : [0, 0, 1];
-      const hit = intersectPlane(camera.ray(x, y), cup, normal);
-      if (hit) Object.assign(moved, { kind: "cup", normal, origin: cup, offset: vec3.sub(cup, hit) });
-    }
-  }
-  if (moved.kind === "orbit" && (e.button === 2 || e.shiftKey)) moved.kind = "pan";
-  pointer = moved;
+  setShift(e.shiftKey);
+  const p = { x, y, startX: x, startY: y, id: e.pointerId, kind: "orbit", moved: false, last: null };
+  if (e.button === 1 || e.button === 2) p.kind = "pan";
+  else if (correcting() && e.button === 0 && overCup(x, y)) p.kind = "cup";
+  // Shift-drag off the cup is a cup gesture that missed the cup: the camera stays put.
+  else if (correcting() && e.shiftKey) p.kind = "none";
+  pointer = p;
+  if (p.kind === "cup") anchorCup(p, cupPosition());
+  hovered = null;
   canvas.setPointerCapture(e.pointerId);
   schedule();
 });
 
 canvas.addEventListener("pointermove", (e) => {
-  if (!pointer || e.pointerId !== pointer.id) return;
   const [x, y] = canvasPoint(e);
+  if (!pointer) {
+    if (!correcting()) {
+      canvas.style.cursor = "";
+      return setHover(null);
+    }
+    const onCup = overCup(x, y);
+    setHover(pickAt(x, y, onCup));
+    canvas.style.cursor = onCup ? "move" : hovered !== null ? "pointer" : "";
+    return;
+  }
+  if (e.pointerId !== pointer.id) return;
   const dx = x - pointer.x, dy = y - pointer.y;
   pointer.x = x;
   pointer.y = y;
+  if (Math.hypot(x - pointer.startX, y - pointer.startY) >= CLICK_PIXELS) pointer.moved = true;
   if (pointer.kind === "cup") {
-    const hit = intersectPlane(camera.ray(x, y), pointer.origin, pointer.normal);
-    if (!hit) return;
-    const target = vec3.add(hit, pointer.offset);
+    setShift(e.shiftKey);
+    const target = cupTarget(pointer, x, y);
+    if (!target) return;
+    pointer.last = target;
+    amendState.dragTarget = target;
     sendDrag(dragRequest({ cup: target }), performance.now());
   } else if (pointer.kind === "pan") {
     camera.pan(dx, dy);
     schedule();
-  } else {
+  } else if (pointer.kind === "orbit") {
     camera.orbit(dx, dy);
     schedule();
+  } else if (pointer.moved && !pointer.told) {
+    pointer.told = true;
+    say("Shift-drag moves the cup: press on the cup, in its yellow halo. Right-drag moves the view.");
   }
 });
 
+canvas.addEventListener("pointerleave", () => {
+  if (!pointer) setHover(null);
+});
+
+// A click (a press that never came CLICK_PIXELS or more from where it began, however it
+// ended) picks the nearest waypoint dot, also when it landed on the cup's handle: a dot next to
+// the selected one lies within the handle. Any other gesture is a drag and picks nothing,
+// wherever it is released.
 function endPointer(e) {
   if (!pointer || e.pointerId !== pointer.id) return;
   const [x, y] = canvasPoint(e);
-  // A click (a press that did not move) picks the nearest waypoint dot, also when it landed
-  // on the cup's handle: a dot next to the selected one lies within the handle.
-  const click = Math.hypot(x - pointer.startX, y - pointer.startY) < 4;
-  if (click && view.phase === "correct" && !animation) {
-    let best = null;
-    view.plan.tips.forEach((tip, t) => {
-      if (t === 0 || t === view.plan.tips.length - 1) return;
-      const [sx, sy] = camera.project(tip);
-      const d = Math.hypot(sx - x, sy - y);
-      if (d < 16 && (!best || d < best.d)) best = { t, d };
-    });
-    if (best && !(pointer.kind === "cup" && best.t === selected)) selectWaypoint(best.t);
+  const click = !pointer.moved && Math.hypot(x - pointer.startX, y - pointer.startY) < CLICK_PIXELS;
+  if (click && e.type === "pointerup" && pointer.kind !== "pan" && correcting()) {
+    const t = pickAt(x, y, pointer.kind === "cup");
+    if (t !== null) selectWaypoint(t);
   }
   pointer = null;
+  insetCamera = null;
   schedule();
 }
 canvas.addEventListener("pointerup", endPointer);
 canvas.addEventListener("pointercancel", endPointer);
+window.addEventListener("keydown", (e) => {
+  if (e.key === "Shift") setShift(true);
+});
+window.addEventListener("keyup", (e) => {
+  if (e.key === "Shift") setShift(false);
+});
+window.addEventListener("blur", () => setShift(false));
 canvas.addEventListener("contextmenu", (e) => e.preventDefault());
 canvas.addEventListener("wheel", (e) => {
   e.preventDefault();
@@ -449,6 +771,22 @@ async function commit() {
 async function act(call, message) {
   const next = await run(call, message);
   if (next) setView(next, true);
+}
+
+// ---- the view's toolbar ---------------------------------------------------------------
+
+// The toolbar over the view: the camera's presets (the pressed one is the view shown; none
+// once orbited) and, while correcting, the drag plane in use.
+function refreshToolbar() {
+  toolbar.hidden = !view;
+  if (!view) return;
+  for (const kind of ["default", "top", "side"]) {
+    document.getElementById(`view-${kind}`).setAttribute("aria-pressed", String(camera.preset === kind));
+  }
+  planeGroup.hidden = view.phase !== "correct";
+  const plane = dragPlane();
+  document.getElementById("plane-table").setAttribute("aria-pressed", String(plane === "table"));
+  document.getElementById("plane-vertical").setAttribute("aria-pressed", String(plane === "vertical"));
 }
 
 // ---- panel ---------------------------------------------------------------------------
@@ -512,7 +850,7 @@ function waypointControls() {
   });
   return el("div", {},
     el("label", { class: "row", for: "waypoint" }, el("span", { text: "Waypoint" }), slider, el("output", { id: "waypoint-output", text: `${selected} / ${n - 1}` })),
-    el("p", { class: "note", text: "Click a dot on the blue path, or use the slider. Drag the cup to move it over the table; hold Shift to move it up or down." }),
+    el("p", { class: "note", text: "Click a dot on the blue path, or use the slider. Drag the cup to move it: along the table, or up and down (the buttons over the view choose; hold Shift for the other, also while dragging)." }),
     el("details", { id: "joints" }, el("summary", { text: "Joint sliders" }), ...joints));
 }
 
@@ -627,6 +965,9 @@ function locked() {
 
 function boot() {
   onDenied(locked);
+  for (const kind of ["default", "top", "side"]) document.getElementById(`view-${kind}`).addEventListener("click", () => setPreset(kind));
+  document.getElementById("plane-table").addEventListener("click", () => setPlane("table"));
+  document.getElementById("plane-vertical").addEventListener("click", () => setPlane("vertical"));
   // The link's access code is in the cookie now: keep it off the address bar.
   const address = new URL(window.location.href);
   if (address.searchParams.has("token")) {

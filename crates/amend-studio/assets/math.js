@@ -47,6 +47,18 @@ export function perspective(fovy, aspect, near, far) {
   return m;
 }
 
+// An orthographic projection of the box [-halfWidth, halfWidth] x [-halfHeight, halfHeight]
+// between the near and far planes.
+export function orthographic(halfWidth, halfHeight, near, far) {
+  const m = new Float32Array(16);
+  m[0] = 1 / halfWidth;
+  m[5] = 1 / halfHeight;
+  m[10] = -2 / (far - near);
+  m[14] = -(far + near) / (far - near);
+  m[15] = 1;
+  return m;
+}
+
 export function lookAt(eye, target, up) {
   const z = vec3.normalize(vec3.sub(eye, target));
   const x = vec3.normalize(vec3.cross(up, z));

@@ -95,3 +95,52 @@ export function grid(count) {
   }
   return new Float32Array(out);
 }
+
+// A path's shadow: its points dropped straight down onto the surface below them, drawn as a
+// flat strip of half-width `half` with a disc of radius `bead` at every point. `surface(x, y)`
+// is the height of the surface under (x, y); `lift` raises the shadow off it. Each segment is
+// cut in pieces, each laid on the surface under its middle, so a shadow steps onto a laptop
+// and off the table's edge.
+export function pathShadow(points, surface, half, bead, lift) {
+  const out = [];
+  const up = [0, 0, 1];
+  const pieces = 4;
+  for (let i = 0; i + 1 < points.length; i++) {
+    const [a, b] = [points[i], points[i + 1]];
+    const dx = b[0] - a[0], dy = b[1] - a[1];
+    const length = Math.hypot(dx, dy);
+    if (length < 1e-6) continue;
+    const px = (-dy / length) * half, py = (dx / length) * half;
+    for (let k = 0; k < pieces; k++) {
+      const s0 = k / pieces, s1 = (k + 1) / pieces;
+      const x0 = a[0] + dx * s0, y0 = a[1] + dy * s0, x1 = a[0] + dx * s1, y1 = a[1] + dy * s1;
+      const z = surface((x0 + x1) / 2, (y0 + y1) / 2) + lift;
+      const quad = [[x0 - px, y0 - py, z], [x1 - px, y1 - py, z], [x1 + px, y1 + py, z], [x0 + px, y0 + py, z]];
+      for (const j of [0, 1, 2, 0, 2, 3]) push(out, quad[j], up);
+    }
+  }
+  if (bead) {
+    const segments = 12;
+    for (const p of points) {
+      const z = surface(p[0], p[1]) + lift;
+      for (let s = 0; s < segments; s++) {
+        const a0 = (2 * Math.PI * s) / segments, a1 = (2 * Math.PI * (s + 1)) / segments;
+        push(out, [p[0], p[1], z], up);
+        push(out, [p[0] + bead * Math.cos(a0), p[1] + bead * Math.sin(a0), z], up);
+        push(out, [p[0] + bead * Math.cos(a1), p[1] + bead * Math.sin(a1), z], up);
+      }
+    }
+  }
+  return new Float32Array(out);
+}
+
+// Vertical lines (for gl.LINES) from every point down to the surface under it.
+export function dropLines(points, surface) {
+  const out = [];
+  const up = [0, 0, 1];
+  for (const p of points) {
+    push(out, p, up);
+    push(out, [p[0], p[1], surface(p[0], p[1])], up);
+  }
+  return new Float32Array(out);
+}

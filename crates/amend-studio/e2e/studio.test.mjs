@@ -3,8 +3,11 @@
 // Starts `amend studio` on a free port with a fresh database, then as a person would: explores
 // (picks a waypoint by clicking its dot, drags the cup with the mouse, switches the norm,
 // commits corrections; then under the adaptive interpretation, a correction followed by its
-// query "which one did you mean?", answered), runs a study session (goal, a correction, the
-// two ratings), kills the server with SIGKILL, starts it again on the same database and checks
+// query "which one did you mean?", answered), places the cup on study-conflict (a second
+// studio: a drag that comes back to its press point stays a drag, the cup's label and the dot
+// a click would pick, the translucent arm, shadows, the inset while dragging, the drag-plane
+// toggle and Shift mid-drag, Shift-drag off the cup, the top and side views), runs a study
+// session (goal, a correction, the two ratings), kills the server with SIGKILL, starts it again on the same database and checks
 // that the page resumes the session where it was. Last, a studio that asks for an access code
 // (--token, as beyond loopback): the page refused without the printed link, let in with it
 // (the cookie carries the code to the page's files and calls), and the page's message when the
@@ -54,12 +57,12 @@ function check(condition, message) {
 // ?token=... when the server asks for an access code) once it has printed them. `token` is
 // given through AMEND_STUDIO_TOKEN; without it the variable is unset, whatever the caller's
 // environment says.
-function startServer(db = DB, token = null) {
+function startServer(db = DB, token = null, extra = []) {
   return new Promise((resolve, reject) => {
     const env = { ...process.env };
     delete env.AMEND_STUDIO_TOKEN;
     if (token) env.AMEND_STUDIO_TOKEN = token;
-    const child = spawn(BIN, ["studio", "--port", "0", "--db", db], { stdio: ["ignore", "pipe", "pipe"], env });
+    const child = spawn(BIN, ["studio", "--port", "0", "--db", db, ...extra], { stdio: ["ignore", "pipe", "pipe"], env });
     let out = "";
     let err = "";
     const timer = setTimeout(() => reject(new Error(`the server printed no URL in ${TIMEOUT} ms:\n${out}\n${err}`)), TIMEOUT);
@@ -154,6 +157,223 @@ async function drawnPreview(page) {
     drawnTips: s.drawn.corrected,
     plan: s.plan,
   };
+}
+
+// Moves the mouse from where it is to (x, y) in `moves` steps, each time waiting until the
+// page has drawn that move's extrapolation (the button is held by the caller).
+async function moveDrawn(page, from, to, moves) {
+  const before = (await state(page)).latencies.drag.length;
+  for (let k = 1; k <= moves; k++) {
+    const x = from[0] + ((to[0] - from[0]) * k) / moves;
+    const y = from[1] + ((to[1] - from[1]) * k) / moves;
+    await page.mouse.move(x, y);
+    await waitFor(page, (n) => window.amendState.latencies.drag.length >= n && !window.amendState.busy, before + k, `drag move ${k} drawn`);
+  }
+}
+
+// The inset's pixels that are not its background: how much of it is drawn.
+const insetCoverage = (page) =>
+  page.evaluate(() => {
+    const canvas = document.getElementById("scene");
+    const gl = canvas.getContext("webgl");
+    const box = canvas.getBoundingClientRect();
+    const ratio = canvas.width / canvas.clientWidth;
+    const [left, top, width, height] = window.amendState.drawn.inset.rect;
+    const w = Math.floor((width - 4) * ratio), h = Math.floor((height - 4) * ratio);
+    const x = Math.round((left - box.left + 2) * ratio);
+    const y = canvas.height - Math.round((top - box.top + 2) * ratio) - h;
+    const pixels = new Uint8Array(w * h * 4);
+    gl.readPixels(x, y, w, h, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
+    let drawn = 0;
+    for (let k = 0; k < pixels.length; k += 4) {
+      if (Math.abs(pixels[k] - 246) + Math.abs(pixels[k + 1] - 248) + Math.abs(pixels[k + 2] - 250) > 12) drawn += 1;
+    }
+    return drawn / (w * h);
+  });
+
+const pressed = (page, id) => page.$eval(id, (b) => b.getAttribute("aria-pressed") === "true");
+const distance = (a, b) => Math.hypot(...a.map((v, k) => v - b[k]));
+
+// Placing the cup precisely, on study-conflict (issue 16, item 1): the click-or-drag decision
+// on the whole gesture; the cup labelled with its waypoint and the dot a click would pick
+// ringed; the arm translucent while correcting; shadows and drop lines; the inset while
+// dragging; the drag-plane toggle and Shift, also mid-drag; Shift-drag off the cup leaving the
+// camera alone; the top and side views.
+async function placing(browser) {
+  const server = await startServer(join(DIR, "conflict.sqlite"), null, ["--scene", "study-conflict"]);
+  const page = await browser.newPage();
+  page.on("console", (m) => m.type() === "error" && consoleErrors.push(m.text()));
+  page.on("pageerror", (e) => consoleErrors.push(String(e)));
+  const out = {};
+  try {
+    await page.goto(server.url);
+    await waitFor(page, () => window.amendState.ready, undefined, "the start screen");
+    await page.click("#explore");
+    await idle(page, "correct");
+    check(await page.isVisible("#toolbar") && await page.isVisible("#plane-group"), "the view and drag-plane buttons are shown");
+    check(await pressed(page, "#view-default") && await pressed(page, "#plane-table"), "the default view, along the table");
+
+    // Issue 16: pick waypoint 6, drag the cup over the screen position of dot 8, release; then
+    // press on the cup, 10 px down, back to 2 px from the press, release. Both are drags: the
+    // selection and the preview stay.
+    await pickWaypoint(page, 6);
+    let s = await state(page);
+    check(!s.drawn.armTranslucent, "the arm is opaque before a correction");
+    check(s.drawn.label && s.drawn.label.startsWith("Waypoint 6,"), `the cup is labelled with its waypoint: ${s.drawn.label}`);
+    check(await page.isHidden("#inset"), "no inset before a drag");
+    const dot8 = s.drawn.waypointScreens[8];
+    await page.mouse.move(...s.drawn.cupScreen);
+    await page.mouse.down();
+    await moveDrawn(page, s.drawn.cupScreen, dot8, 12);
+    // While dragging: the inset, from above; the arm translucent.
+    s = await state(page);
+    check(s.drawn.inset && s.drawn.inset.view === "top" && (await page.isVisible("#inset")), `the top view inset while dragging along the table: ${JSON.stringify(s.drawn.inset)}`);
+    check((await page.textContent("#inset-caption")) === "Top view", "the inset says what it shows");
+    const [il, it, iw, ih] = s.drawn.inset.rect;
+    const [icx, icy] = s.drawn.inset.cup;
+    check(icx > il && icx < il + iw && icy > it && icy < it + ih, `the cup is in the inset: ${s.drawn.inset.cup} in ${s.drawn.inset.rect}`);
+    const coverage = await insetCoverage(page);
+    check(coverage > 0.05, `the inset is drawn: ${(coverage * 100).toFixed(1)}% of it`);
+    check(s.drawn.armTranslucent, "the arm is translucent while the cup is dragged");
+    await shot(page, "studio-drag.png");
+    await page.mouse.up();
+    await idle(page, "correct");
+    s = await state(page);
+    check(s.drawn.inset === null && (await page.isHidden("#inset")), "the inset goes with the drag");
+    check(s.selected === 6 && s.preview && s.preview.waypoint === 6, `a drag over dot 8 keeps waypoint 6: selected ${s.selected}`);
+    check(s.drawn.armTranslucent, "the arm stays translucent while the correction is in progress");
+    const press = s.drawn.cupScreen;
+    check(distance(press, dot8) < 8, `the cup is over dot 8 on screen: ${press} vs ${dot8}`);
+    await page.mouse.move(...press);
+    await page.mouse.down();
+    await moveDrawn(page, press, [press[0], press[1] + 10], 2);
+    await moveDrawn(page, [press[0], press[1] + 10], [press[0], press[1] + 2], 2);
+    await page.mouse.up();
+    await idle(page, "correct");
+    s = await state(page);
+    check(s.selected === 6, `a drag that came back to 2 px of its press is a drag: the selection stays (${s.selected})`);
+    check(s.preview && s.preview.waypoint === 6 && s.drawn.preview === s.preview.id, "the preview stays, drawn");
+    check(!(await page.$eval("#correct", (b) => b.disabled)), "Correct stays enabled");
+    log("a drag back to its press point is a drag: selection and preview kept");
+
+    // Shadows and drop lines: of both paths and of the cup, on the surface under it.
+    check(s.drawn.shadows.includes("plan") && s.drawn.shadows.includes("corrected"), `both paths cast shadows: ${s.drawn.shadows}`);
+    const surfaces = { table: 0, laptop: 0.0254 };
+    check(s.drawn.surface in surfaces && Math.abs(s.drawn.cupFoot[2] - surfaces[s.drawn.surface]) < 1e-9, `the cup's shadow lies on the ${s.drawn.surface}: ${s.drawn.cupFoot}`);
+    check(s.drawn.cupFoot[0] === s.drawn.cup[0] && s.drawn.cupFoot[1] === s.drawn.cup[1] && s.drawn.cup[2] > s.drawn.cupFoot[2], "straight below the cup");
+    check(/^Waypoint 6, 0\.\d\d m above the (table|laptop)$/.test(s.drawn.label), `the label: ${s.drawn.label}`);
+    // The cup now hides dot 8 on screen: hovering it rings dot 8, the one a click would pick.
+    await page.mouse.move(press[0] + 1, press[1]);
+    await waitFor(page, () => window.amendState.drawn.hovered === 8, undefined, "dot 8 ringed under the cup");
+    await page.mouse.move(5, 5);
+    await waitFor(page, () => window.amendState.drawn.hovered === null, undefined, "no ring off the dots");
+
+    // The drag-plane toggle: the same mouse motion moves the cup along the table, or up.
+    const dragBy = async (dy) => {
+      const before = await state(page);
+      await page.mouse.move(...before.drawn.cupScreen);
+      await page.mouse.down();
+      await moveDrawn(page, before.drawn.cupScreen, [before.drawn.cupScreen[0], before.drawn.cupScreen[1] + dy], 4);
+      const during = await state(page);
+      await page.mouse.up();
+      await idle(page, "correct");
+      return { from: before.drawn.cup, target: during.dragTarget, preview: during.preview.id, inset: during.drawn.inset, to: (await state(page)).drawn.cup };
+    };
+    const along = await dragBy(-24);
+    check(along.target[2] === along.from[2], `along the table the cup keeps its height: ${along.from} -> ${along.target}`);
+    check(distance(along.target.slice(0, 2), along.from.slice(0, 2)) > 0.02, "and moves over the table");
+    await page.click("#plane-vertical");
+    check(await pressed(page, "#plane-vertical") && !(await pressed(page, "#plane-table")), "the toggle shows up/down");
+    const vertical = await dragBy(-24);
+    check(vertical.target[0] === vertical.from[0] && vertical.target[1] === vertical.from[1], `up/down the cup keeps its place over the table: ${vertical.from} -> ${vertical.target}`);
+    check(vertical.target[2] - vertical.from[2] > 0.02, `and rises: ${vertical.from[2]} -> ${vertical.target[2]}`);
+    check(vertical.to[2] - vertical.from[2] > 0.02 && distance(vertical.to.slice(0, 2), vertical.from.slice(0, 2)) < 0.005, `the arm follows: ${vertical.from} -> ${vertical.to}`);
+    check(vertical.inset && vertical.inset.view === "side", "up/down, the inset is the side view");
+    out.toggle = { along, vertical };
+    await page.click("#plane-table");
+
+    // Shift switches the plane while held, mid-drag, without a jump.
+    s = await state(page);
+    let at = s.drawn.cupScreen;
+    await page.mouse.move(...at);
+    await page.mouse.down();
+    await moveDrawn(page, at, [at[0] - 12, at[1]], 3);
+    at = [at[0] - 12, at[1]];
+    const flat = (await state(page)).dragTarget;
+    await page.keyboard.down("Shift");
+    await waitFor(page, () => window.amendState.dragPlane === "vertical" && window.amendState.drawn.inset && window.amendState.drawn.inset.view === "side", undefined, "Shift: up/down mid-drag");
+    check(await pressed(page, "#plane-vertical"), "the toggle shows Shift's plane");
+    await moveDrawn(page, at, [at[0], at[1] - 15], 3);
+    at = [at[0], at[1] - 15];
+    const raised = (await state(page)).dragTarget;
+    check(raised[0] === flat[0] && raised[1] === flat[1] && raised[2] > flat[2] + 0.01, `with Shift the cup rises from where it was: ${flat} -> ${raised}`);
+    await page.keyboard.up("Shift");
+    await waitFor(page, () => window.amendState.dragPlane === "table" && window.amendState.drawn.inset.view === "top", undefined, "Shift released: along the table");
+    await moveDrawn(page, at, [at[0] + 12, at[1]], 3);
+    const moved = (await state(page)).dragTarget;
+    check(moved[2] === raised[2] && distance(moved, raised) > 0.01, `released, along the table at the new height: ${raised} -> ${moved}`);
+    await page.mouse.up();
+    await idle(page, "correct");
+    log("drag plane: the toggle and Shift (mid-drag) move the cup along the table or up and down");
+
+    // The presets: from above the cup stands on its shadow; from the side, straight above it.
+    await page.click("#view-top");
+    await waitFor(page, () => window.amendState.camera.preset === "top", undefined, "the top view");
+    s = await state(page);
+    check(Math.abs(s.camera.pitch - Math.PI / 2) < 1e-9 && s.camera.ortho, `the top view looks straight down: ${JSON.stringify(s.camera)}`);
+    check(distance(s.drawn.cupScreen, s.drawn.cupFootScreen) < 0.5, `from above the cup covers its shadow: ${s.drawn.cupScreen} vs ${s.drawn.cupFootScreen}`);
+    check(await pressed(page, "#view-top"), "the top button is pressed");
+    await shot(page, "studio-top.png");
+    const top = s.drawn.waypointScreens;
+    await page.click("#view-side");
+    await waitFor(page, () => window.amendState.camera.preset === "side", undefined, "the side view");
+    s = await state(page);
+    check(Math.abs(s.camera.pitch) < 1e-9 && s.camera.ortho, `the side view looks level: ${JSON.stringify(s.camera)}`);
+    check(Math.abs(s.drawn.cupScreen[0] - s.drawn.cupFootScreen[0]) < 0.5 && s.drawn.cupFootScreen[1] > s.drawn.cupScreen[1] + 20, "from the side the shadow is straight below the cup");
+    check(distance(s.drawn.waypointScreens[1], top[1]) > 5, "the views differ");
+    await page.click("#view-default");
+    await waitFor(page, () => window.amendState.camera.preset === "default", undefined, "the default view");
+    s = await state(page);
+    check(s.camera.yaw === -2.2 && s.camera.pitch === 0.55 && !s.camera.ortho, `the default view is back: ${JSON.stringify(s.camera)}`);
+    log("views: top, side and default presets; the inset while dragging");
+
+    // Shift-drag off the cup leaves the camera where it is (a cup gesture that missed); a
+    // right-drag pans.
+    s = await state(page);
+    const still = JSON.stringify(s.camera);
+    await page.keyboard.down("Shift");
+    await page.mouse.move(40, 420);
+    await page.mouse.down();
+    for (let k = 1; k <= 5; k++) await page.mouse.move(40 + 10 * k, 420 - 6 * k);
+    await page.mouse.up();
+    await page.keyboard.up("Shift");
+    await idle(page, "correct");
+    await waitFor(page, () => !document.getElementById("toast").hidden, undefined, "the note on a Shift-drag off the cup");
+    const note = await page.textContent("#toast");
+    check(note.includes("press on the cup"), `a Shift-drag off the cup says how to move it: ${note}`);
+    s = await state(page);
+    check(JSON.stringify(s.camera) === still, `Shift-drag off the cup does not move the camera: ${still} -> ${JSON.stringify(s.camera)}`);
+    check(s.selected === 6 && s.preview, "nor the correction");
+    await page.mouse.move(40, 420);
+    await page.mouse.down({ button: "right" });
+    for (let k = 1; k <= 5; k++) await page.mouse.move(40 + 10 * k, 420);
+    await page.mouse.up({ button: "right" });
+    await idle(page, "correct");
+    s = await state(page);
+    check(JSON.stringify(s.camera.target) !== JSON.stringify(JSON.parse(still).target), "a right-drag pans");
+
+    // Another waypoint: the correction given up, the arm opaque again.
+    await pickWaypoint(page, 12);
+    s = await state(page);
+    check(!s.drawn.armTranslucent && !s.preview, "picking another waypoint ends the correction");
+    check(consoleErrors.length === 0, `no errors in the page's console: ${consoleErrors.join("; ")}`);
+    await page.close();
+    out.db = join(DIR, "conflict.sqlite");
+    out.token = s.token;
+    return out;
+  } finally {
+    await kill(server);
+  }
 }
 
 const median = (xs) => {
@@ -281,6 +501,9 @@ async function main() {
       iterations: answered.iteration,
       weights: afterWeights,
     };
+
+    // ---- placing the cup precisely (study-conflict) -------------------------------------
+    result.placing = await placing(browser);
 
     // ---- study ------------------------------------------------------------------------
     await page.goto(server.url);

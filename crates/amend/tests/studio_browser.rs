@@ -1,7 +1,9 @@
 //! `amend studio` in a real browser: crates/amend-studio/e2e/studio.test.mjs drives Debian's
 //! Chromium through the page (pick a waypoint, drag the cup, switch the norm, correct, correct
-//! under the adaptive interpretation and answer its query, run a study session, rate, kill the
-//! server with SIGKILL, restart it and resume; then a studio that asks for an access code:
+//! under the adaptive interpretation and answer its query; place the cup on study-conflict: a
+//! drag back to its press point kept as a drag, the drag-plane toggle and Shift, the inset, the
+//! top and side views, shadows; run a study session, rate, kill the server with SIGKILL,
+//! restart it and resume; then a studio that asks for an access code:
 //! refused without the printed link, let in by it, the page's message when the code is lost).
 //! This test runs that script on the `amend` binary under test and checks what the page drew
 //! against the database and against `amend extrapolate` on the same plan and correction.
@@ -322,6 +324,47 @@ fn the_studio_in_a_real_browser() {
     let total: f64 = scaled.iter().sum();
     for (a, s) in after.iter().zip(&scaled) {
         assert!((a - s / total).abs() < 1e-12, "{after:?} vs {scaled:?}");
+    }
+
+    // Placing the cup precisely, on study-conflict: the drags of the drag-plane toggle are stored
+    // with the cup targets the page sent, along the table at the cup's height and up and down
+    // over its place on the table.
+    let placing = &result["placing"];
+    let conflict = Connection::open_with_flags(
+        placing["db"].as_str().unwrap(),
+        OpenFlags::SQLITE_OPEN_READ_ONLY,
+    )
+    .unwrap();
+    let token = placing["token"].as_str().unwrap();
+    let scene: String = conflict
+        .query_row(
+            "SELECT scene FROM sessions WHERE token = ?1",
+            [token],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(scene, "study-conflict");
+    let vector = |v: &Value| -> Vec<f64> { serde_json::from_value(v.clone()).unwrap() };
+    for name in ["along", "vertical"] {
+        let drag = &placing["toggle"][name];
+        let (source, cup): (String, String) = conflict
+            .query_row(
+                "SELECT source, cup FROM previews WHERE id = ?1",
+                [drag["preview"].as_i64().unwrap()],
+                |r| Ok((r.get(0)?, r.get(1)?)),
+            )
+            .unwrap();
+        let cup: Vec<f64> = serde_json::from_str(&cup).unwrap();
+        let (from, target) = (vector(&drag["from"]), vector(&drag["target"]));
+        assert_eq!(source, "cup");
+        assert_eq!(cup, target, "{name}: the stored target is the page's");
+        if name == "along" {
+            assert_eq!(cup[2], from[2], "along the table the height is kept");
+            assert!((cup[0] - from[0]).hypot(cup[1] - from[1]) > 0.02);
+        } else {
+            assert_eq!(cup[..2], from[..2], "up and down the place is kept");
+            assert!(cup[2] > from[2] + 0.02);
+        }
     }
 
     // The study: the preview, the ratings and statements as submitted, resumed after SIGKILL.
