@@ -4,6 +4,7 @@ pub mod extrapolate;
 pub mod kinematics;
 pub mod plan;
 pub mod sim;
+pub mod studio;
 
 use std::time::Duration;
 
@@ -17,6 +18,7 @@ pub enum Bench {
     Kinematics(kinematics::Args),
     Plan(plan::Args),
     Sim(sim::Args),
+    Studio(studio::Args),
 }
 
 /// Runs the chosen benchmark.
@@ -26,6 +28,7 @@ pub fn run(bench: Bench) -> Result<()> {
         Bench::Kinematics(args) => kinematics::run(args),
         Bench::Plan(args) => plan::run(args),
         Bench::Sim(args) => sim::run(args),
+        Bench::Studio(args) => studio::run(args),
     }
 }
 
