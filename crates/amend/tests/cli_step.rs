@@ -54,13 +54,18 @@ fn correction_at(plan: &Trajectory, t: usize, joint: usize, by: f64) -> Correcti
     Correction::new(t, q)
 }
 
-#[test]
-fn two_steps_from_the_command_line_equal_two_steps_of_one_learner() {
+/// The task `amend step --scene study-wide --waypoints 11` builds.
+fn study_wide_task() -> SceneTask {
     let robot = Arc::new(Robot::jaco2());
     let scene = Scene::builtin("study-wide", &robot).unwrap();
-    let task = SceneTask::from_preferences(robot, scene, TaskSettings::default(), 11, 6)
+    SceneTask::from_preferences(robot, scene, TaskSettings::default(), 11, 6)
         .unwrap()
-        .task;
+        .task
+}
+
+#[test]
+fn two_steps_from_the_command_line_equal_two_steps_of_one_learner() {
+    let task = study_wide_task();
     let k = task.feature_names().len();
     let mut learner = LearnerSpec::kalman().build(k, 10.0, &vec![0.0; k]).unwrap();
     let first_plan = task.plan(&vec![0.0; k], None).trajectory;
@@ -113,11 +118,7 @@ fn two_steps_from_the_command_line_equal_two_steps_of_one_learner() {
 /// next: two calls equal two steps of one interpreter and one learner.
 #[test]
 fn two_adaptive_steps_from_the_command_line_equal_two_steps_of_one_belief() {
-    let robot = Arc::new(Robot::jaco2());
-    let scene = Scene::builtin("study-wide", &robot).unwrap();
-    let task = SceneTask::from_preferences(robot, scene, TaskSettings::default(), 11, 6)
-        .unwrap()
-        .task;
+    let task = study_wide_task();
     let k = task.feature_names().len();
     let mut learner = LearnerSpec::Gradient.build(k, 10.0, &vec![0.0; k]).unwrap();
     let mut interpreter = Interpretation::adaptive().start(&[]).unwrap();
