@@ -4,7 +4,7 @@ use std::io::Read;
 
 use amend_core::{Correction, Goal, Trajectory};
 use amend_learn::BeliefState;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
 use super::norm_arg::NormArgs;
@@ -41,15 +41,7 @@ struct Request {
     corrections: Vec<Correction>,
     /// Earlier corrections, oldest first, for an adaptive interpretation.
     #[serde(default)]
-    history: Vec<Earlier>,
-}
-
-/// One earlier correction and the trajectory it corrected.
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Earlier {
-    trajectory: Trajectory,
-    corrections: Vec<Correction>,
+    history: Vec<super::earlier::Earlier>,
 }
 
 #[derive(Serialize)]
@@ -75,18 +67,13 @@ pub fn run(args: Args) -> Result<()> {
         Goal::Fixed
     };
     let mut interpreter = interpretation.start(&[])?;
-    if !request.history.is_empty() && interpreter.belief().is_none() {
-        bail!(
-            "the request has a history of {} earlier corrections, which only --norm adaptive reads: a fixed norm ({}) extrapolates each correction alone",
-            request.history.len(),
-            args.norm.norm
-        );
-    }
-    for (k, earlier) in request.history.iter().enumerate() {
-        interpreter
-            .interpret(&earlier.trajectory, &earlier.corrections, goal)
-            .with_context(|| format!("history entry {k} is refused"))?;
-    }
+    super::earlier::replay(
+        &mut interpreter,
+        &request.history,
+        goal,
+        "history",
+        &args.norm.norm,
+    )?;
     let trajectory = interpreter.interpret(&request.trajectory, &request.corrections, goal)?;
     let belief = interpreter.belief().map(BeliefState::of);
     super::print_all(&serde_json::to_string(&Response { trajectory, belief })?)

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod earlier;
 pub mod extrapolate;
 pub mod features;
 pub mod figures;

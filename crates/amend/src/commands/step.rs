@@ -10,6 +10,7 @@ use amend_robot::Robot;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
+use super::earlier::{Earlier, replay};
 use super::norm_arg::NormArgs;
 
 /// One learning step: extrapolate a correction, learn from it, replan (JSON on stdin).
@@ -75,14 +76,6 @@ struct Request {
     /// Earlier corrections with their plans, oldest first, for an adaptive interpretation.
     #[serde(default)]
     corrected: Vec<Earlier>,
-}
-
-/// One earlier correction and the plan it corrected.
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Earlier {
-    trajectory: Trajectory,
-    corrections: Vec<Correction>,
 }
 
 #[derive(Serialize)]
@@ -155,18 +148,13 @@ pub fn run(args: Args) -> Result<()> {
         None => task.plan(learner.weights(), None).trajectory,
     };
     let mut interpreter = interpretation.start(&[])?;
-    if !request.corrected.is_empty() && interpreter.belief().is_none() {
-        bail!(
-            "the request has {} earlier corrections in \"corrected\", which only --norm adaptive reads: a fixed norm ({}) interprets each correction alone",
-            request.corrected.len(),
-            args.norm.norm
-        );
-    }
-    for (k, earlier) in request.corrected.iter().enumerate() {
-        interpreter
-            .interpret(&earlier.trajectory, &earlier.corrections, Goal::Fixed)
-            .with_context(|| format!("corrected[{k}] is refused"))?;
-    }
+    replay(
+        &mut interpreter,
+        &request.corrected,
+        Goal::Fixed,
+        "corrected",
+        &args.norm.norm,
+    )?;
     let outcome = step_interpreted(
         &task,
         &plan,
