@@ -29,6 +29,7 @@ pub mod analysis;
 mod app;
 pub mod assets;
 pub mod assignment;
+mod checkpoint;
 mod error;
 pub mod export;
 mod extract;

@@ -15,6 +15,7 @@ use rusqlite::{Connection, OptionalExtension, Transaction, params};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
+use crate::checkpoint::{self, Checkpointer, WRITER_PAGES};
 use crate::error::{Result, StudioError};
 use crate::world::PlanScore;
 
@@ -408,6 +409,8 @@ pub struct SessionSummary {
 /// The database.
 pub struct Store {
     conn: Connection,
+    /// Checkpoints the log beside `conn`; dropped after it.
+    _checkpointer: Checkpointer,
 }
 
 impl std::fmt::Debug for Store {
@@ -519,8 +522,12 @@ fn insert_plan(tx: &Transaction<'_>, session: i64, plan: &PlanRow<'_>) -> Result
 impl Store {
     /// Opens (or creates) the database at `path`.
     pub fn open(path: &Path) -> Result<Self> {
+        let conn = open_connection(path)?;
+        conn.pragma_update(None, "wal_autocheckpoint", WRITER_PAGES)
+            .map_err(StudioError::db("set the writer's checkpoint threshold"))?;
         Ok(Store {
-            conn: open_connection(path)?,
+            conn,
+            _checkpointer: Checkpointer::start(path, checkpoint::EVERY)?,
         })
     }
 
