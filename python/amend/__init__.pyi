@@ -34,7 +34,8 @@ from amend import learners as learners
 ArrayLike = npt.ArrayLike
 Array = npt.NDArray[np.float64]
 #: A norm: an :class:`Norm` or its name (``"euclidean"``, ``"velocity"``, ``"acceleration"``,
-#: ``"jerk"``, ``"rbf:SIGMA"``).
+#: ``"jerk"``, ``"rbf:SIGMA"`` with sigma in waypoints, ``"rbf:PERCENT%"`` with sigma a share of
+#: the trajectory).
 NormLike = Union["Norm", str]
 #: Corrections: ``{index: q}`` or a sequence of ``(index, q)`` pairs, q one value per joint.
 Corrections = Union[Mapping[int, ArrayLike], Sequence[Tuple[int, ArrayLike]]]
@@ -73,7 +74,7 @@ class Norm:
     kernel G = A^-1), the same for every joint. Compares equal by kind and parameters."""
 
     def __init__(self, name: str) -> None:
-        """A norm by name: euclidean, velocity, acceleration, jerk, rbf:SIGMA."""
+        """A norm by name: euclidean, velocity, acceleration, jerk, rbf:SIGMA, rbf:PERCENT%."""
     @staticmethod
     def euclidean() -> Norm:
         """A = I: only the corrected waypoints move."""

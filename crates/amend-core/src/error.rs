@@ -95,6 +95,14 @@ pub enum Error {
         /// The width given.
         sigma: f64,
     },
+    /// A kernel width in percent of the trajectory that is not a positive finite number.
+    #[error(
+        "rbf width is {percent}% of the trajectory, expected a finite percentage > 0 (e.g. rbf:15%)"
+    )]
+    InvalidSigmaPercent {
+        /// The percentage given.
+        percent: f64,
+    },
     /// A finite-difference order outside 1..=3.
     #[error(
         "finite-difference order {order} is not supported, expected 1 (velocity), 2 (acceleration) or 3 (jerk)"
@@ -189,7 +197,7 @@ pub enum Error {
     },
     /// A norm name that does not parse.
     #[error(
-        "unknown norm '{given}', expected one of: euclidean, velocity, acceleration, jerk, rbf:SIGMA (e.g. rbf:3; on the command line also custom-a or custom-kernel with --matrix FILE; where corrections accumulate also adaptive or adaptive:NORM,NORM,...){}",
+        "unknown norm '{given}', expected one of: euclidean, velocity, acceleration, jerk, rbf:SIGMA (e.g. rbf:3), rbf:PERCENT% (e.g. rbf:15%, sigma a share of the trajectory; on the command line also custom-a or custom-kernel with --matrix FILE; where corrections accumulate also adaptive or adaptive:NORM,NORM,...){}",
         suggestion.map(|s| format!(" (did you mean '{s}'?)")).unwrap_or_default()
     )]
     UnknownNorm {
@@ -199,7 +207,9 @@ pub enum Error {
         suggestion: Option<&'static str>,
     },
     /// The Gaussian kernel named without its width.
-    #[error("the norm '{given}' needs its width: rbf:SIGMA with sigma in waypoints, e.g. rbf:3")]
+    #[error(
+        "the norm '{given}' needs its width: rbf:SIGMA with sigma in waypoints (e.g. rbf:3) or in percent of the trajectory (e.g. rbf:15%)"
+    )]
     RbfWithoutSigma {
         /// The text given.
         given: String,

@@ -22,6 +22,7 @@ fn built_in_norms() -> Vec<Norm> {
         "rbf:1",
         "rbf:3",
         "rbf:5",
+        "rbf:20%",
     ]
     .iter()
     .map(|s| s.parse().unwrap())

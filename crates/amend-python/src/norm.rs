@@ -29,7 +29,7 @@ fn rows(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Vec<f64>>> {
 
 #[pymethods]
 impl PyNorm {
-    /// A norm by name: euclidean, velocity, acceleration, jerk, rbf:SIGMA.
+    /// A norm by name: euclidean, velocity, acceleration, jerk, rbf:SIGMA, rbf:PERCENT%.
     #[new]
     fn new(name: &str) -> PyResult<Self> {
         parse(name).map(|inner| Self { inner })

@@ -14,6 +14,7 @@ mod euclidean;
 mod finite_difference;
 mod kernel_solve;
 mod rbf;
+mod rbf_fraction;
 
 use std::fmt;
 use std::str::FromStr;
@@ -25,6 +26,7 @@ pub use custom::{CustomKernel, CustomMetric};
 pub use euclidean::Euclidean;
 pub use finite_difference::FiniteDifference;
 pub use rbf::Rbf;
+pub use rbf_fraction::RbfFraction;
 
 use crate::constraints::Constraints;
 use crate::error::{Error, Result};
@@ -72,6 +74,8 @@ pub enum Norm {
     FiniteDifference(FiniteDifference),
     /// G[i, j] = exp(-(i - j)^2 / (2 sigma^2)).
     Rbf(Rbf),
+    /// The same with sigma a share of the trajectory: percent x (n - 1) / 100 waypoints.
+    RbfFraction(RbfFraction),
     /// A user-supplied SPD metric A.
     CustomMetric(Arc<CustomMetric>),
     /// A user-supplied SPD kernel G.
@@ -99,6 +103,7 @@ impl Norm {
             Norm::Euclidean(n) => n,
             Norm::FiniteDifference(n) => n,
             Norm::Rbf(n) => n,
+            Norm::RbfFraction(n) => n,
             Norm::CustomMetric(n) => n.as_ref(),
             Norm::CustomKernel(n) => n.as_ref(),
         }
@@ -125,6 +130,7 @@ impl PartialEq for Norm {
             (Norm::Euclidean(a), Norm::Euclidean(b)) => a == b,
             (Norm::FiniteDifference(a), Norm::FiniteDifference(b)) => a == b,
             (Norm::Rbf(a), Norm::Rbf(b)) => a == b,
+            (Norm::RbfFraction(a), Norm::RbfFraction(b)) => a == b,
             (Norm::CustomMetric(a), Norm::CustomMetric(b)) => a == b,
             (Norm::CustomKernel(a), Norm::CustomKernel(b)) => a == b,
             _ => false,
@@ -140,7 +146,8 @@ impl fmt::Display for Norm {
 
 impl FromStr for Norm {
     type Err = Error;
-    /// Parses `euclidean`, `velocity`, `acceleration`, `jerk` or `rbf:SIGMA`.
+    /// Parses `euclidean`, `velocity`, `acceleration`, `jerk`, `rbf:SIGMA` (sigma in
+    /// waypoints) or `rbf:PERCENT%` (sigma a share of the trajectory).
     fn from_str(s: &str) -> Result<Self> {
         const NAMES: [&str; 5] = ["euclidean", "velocity", "acceleration", "jerk", "rbf"];
         let unknown = || Error::UnknownNorm {
@@ -157,8 +164,12 @@ impl FromStr for Norm {
                 given: s.to_string(),
             }),
             other => {
-                let sigma = other.strip_prefix("rbf:").ok_or_else(unknown)?;
-                let sigma: f64 = sigma.trim().parse().map_err(|_| unknown())?;
+                let sigma = other.strip_prefix("rbf:").ok_or_else(unknown)?.trim();
+                if let Some(percent) = sigma.strip_suffix('%') {
+                    let percent: f64 = percent.trim().parse().map_err(|_| unknown())?;
+                    return RbfFraction::new(percent).map(Norm::RbfFraction);
+                }
+                let sigma: f64 = sigma.parse().map_err(|_| unknown())?;
                 Norm::rbf(sigma)
             }
         }
@@ -191,6 +202,8 @@ mod tests {
             "jerk",
             "rbf:1",
             "rbf:2.5",
+            "rbf:15%",
+            "rbf:2.5%",
         ] {
             let norm: Norm = name.parse().unwrap();
             assert_eq!(norm.to_string(), name);
@@ -210,5 +223,15 @@ mod tests {
             let err = bad.parse::<Norm>().unwrap_err().to_string();
             assert!(err.contains("expected a finite number > 0"), "{bad}: {err}");
         }
+        for bad in ["rbf:0%", "rbf:-5%", "rbf:NaN%", "rbf:inf%"] {
+            let err = bad.parse::<Norm>().unwrap_err().to_string();
+            assert!(
+                err.contains("expected a finite percentage > 0"),
+                "{bad}: {err}"
+            );
+        }
+        let err = "rbf:wide%".parse::<Norm>().unwrap_err().to_string();
+        assert!(err.contains("unknown norm 'rbf:wide%'"), "{err}");
+        assert_ne!("rbf:15%".parse::<Norm>().unwrap(), Norm::rbf(3.0).unwrap());
     }
 }

@@ -9,7 +9,8 @@ use anyhow::{Context, Result, bail};
 #[derive(Debug, Clone, clap::Args)]
 pub struct NormArgs {
     /// The inner product: euclidean, velocity, acceleration, jerk, rbf:SIGMA (sigma in
-    /// waypoints, e.g. rbf:3), or custom-a / custom-kernel with --matrix; for extrapolate also
+    /// waypoints, e.g. rbf:3), rbf:PERCENT% (sigma a share of the trajectory, e.g. rbf:15%),
+    /// or custom-a / custom-kernel with --matrix; for extrapolate also
     /// adaptive or adaptive:NORM,NORM,... (learned from a history of corrections).
     #[arg(long, value_name = "NORM")]
     pub norm: String,
