@@ -7,7 +7,7 @@ use axum::response::{IntoResponse, Response};
 use crate::error::StudioError;
 
 /// Name, content type, content.
-const ASSETS: [(&str, &str, &str); 9] = [
+const ASSETS: [(&str, &str, &str); 13] = [
     (
         "index.html",
         "text/html; charset=utf-8",
@@ -52,6 +52,28 @@ const ASSETS: [(&str, &str, &str); 9] = [
         "panels.js",
         "text/javascript; charset=utf-8",
         include_str!("../assets/panels.js"),
+    ),
+    // The experimenter's view (`/experimenter`): its page, scripts and styles. Their code
+    // holds no data; the API they call answers loopback only.
+    (
+        "experimenter.html",
+        "text/html; charset=utf-8",
+        include_str!("../assets/experimenter.html"),
+    ),
+    (
+        "experimenter.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/experimenter.js"),
+    ),
+    (
+        "experimenter-scene.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/experimenter-scene.js"),
+    ),
+    (
+        "experimenter.css",
+        "text/css; charset=utf-8",
+        include_str!("../assets/experimenter.css"),
     ),
 ];
 

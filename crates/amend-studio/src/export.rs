@@ -14,13 +14,19 @@
 //! | `corrected_waypoint` | 1..k | the waypoint corrected |
 //! | `rating_corrected` | 1..k | "The corrected trajectory matches ..." (1..scale) |
 //! | `rating_planned` | 1..k | "The planned trajectory matches ..." (1..scale) |
+//! | `correction_ms` | 1..k | ms from when plan k - 1 could be corrected to correction k's commit |
+//! | `drags` | 1..k | previews (drag moves the server answered) since the previous correction |
+//! | `drag_distance_m` | 1..k | the cup's path over those cup drags, metres |
+//! | `drag_distance_rad` | 1..k | the configuration's path over those joint-slider drags, radians |
+//! | `rating_ms` | 1..k | ms from correction k's commit to its ratings |
 //! | `belief:NORM` | 1..k | under an adaptive norm: P(NORM) after correction k (and its query's answer) |
 //! | `chose:NORM` | 1..k | after a query about correction k that showed NORM: 1 if the person chose it, else 0 |
 //! | `statement_1` .. `statement_6` | empty | the statements after the norm (1..scale) |
 //! | `corrections` | empty | corrections given under the norm |
 //! | `stopped_early` | empty | 1 if "It's right now" ended them, else 0 |
 //!
-//! Only study sessions are exported; exploration sessions are not part of the study.
+//! Only study sessions are exported; exploration sessions are not part of the study. The
+//! durations and drags are derived from the rows' times ([`crate::study_data::effort`]).
 
 use std::io::Write;
 
@@ -88,6 +94,19 @@ pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<us
             for (k, (corrected, planned)) in b.ratings.iter().enumerate() {
                 emit(Some(k + 1), "rating_corrected", corrected.to_string()).map_err(fail)?;
                 emit(Some(k + 1), "rating_planned", planned.to_string()).map_err(fail)?;
+            }
+            for (k, e) in b.effort.corrections.iter().enumerate() {
+                if let Some(ms) = e.ms {
+                    emit(Some(k + 1), "correction_ms", ms.to_string()).map_err(fail)?;
+                }
+                emit(Some(k + 1), "drags", e.drags.to_string()).map_err(fail)?;
+                emit(Some(k + 1), "drag_distance_m", e.cup_m.to_string()).map_err(fail)?;
+                emit(Some(k + 1), "drag_distance_rad", e.joints_rad.to_string()).map_err(fail)?;
+            }
+            for (k, ms) in b.effort.rating_ms.iter().enumerate() {
+                if let Some(ms) = ms {
+                    emit(Some(k + 1), "rating_ms", ms.to_string()).map_err(fail)?;
+                }
             }
             for (k, belief) in b.beliefs.iter().enumerate() {
                 for (norm, p) in belief {

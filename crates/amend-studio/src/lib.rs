@@ -16,8 +16,9 @@
 //! in counterbalanced order, location instruction and scene between subjects by balanced
 //! assignment ([`assignment`]), the optimal trajectory first, at most five corrections per norm,
 //! two ratings per correction and six statements per norm. Every event goes to SQLite as it
-//! happens ([`store`]); [`export`] writes tidy CSV and [`analysis`] the per-condition means and
-//! a repeated-measures ANOVA on the norm.
+//! happens ([`store`]); [`export`] writes tidy CSV and [`analysis`] the per-condition means, a
+//! repeated-measures ANOVA on the norm, and the paper's factorial design (a split-plot ANOVA,
+//! partial eta squared, the order term, Tukey HSD).
 //!
 //! The server ([`routes::router`]) validates every request, caps bodies, serves only the page's
 //! embedded files and, by default, listens on loopback only; beyond loopback every request

@@ -66,6 +66,10 @@ pub struct Texts {
     pub planned: String,
     /// Rated after each norm.
     pub statements: Vec<String>,
+    /// The statements (1-based) worded against the scale's direction, where agreeing means the
+    /// method did worse ("I had to keep correcting the robot."): the analysis scores them
+    /// reversed, scale + 1 - rating, and says so. Participants see them as written.
+    pub reverse: Vec<usize>,
     /// The label of the lowest point of every scale.
     pub disagree: String,
     /// The label of the highest point of every scale.
@@ -97,6 +101,7 @@ impl Default for Texts {
                 "It was easy to interact with the robot.".into(),
                 "I knew what to do to get the robot to perform the task correctly.".into(),
             ],
+            reverse: Vec::new(),
             disagree: "strongly disagree".into(),
             agree: "strongly agree".into(),
         }
@@ -416,6 +421,18 @@ impl Protocol {
                 t.statements.len()
             )));
         }
+        for (k, &item) in t.reverse.iter().enumerate() {
+            if !(1..=t.statements.len()).contains(&item) {
+                return Err(fail(format!(
+                    "text.reverse names statement {item}, expected a statement number from 1 to {} (text.statements has {})",
+                    t.statements.len(),
+                    t.statements.len()
+                )));
+            }
+            if t.reverse[..k].contains(&item) {
+                return Err(fail(format!("text.reverse names statement {item} twice")));
+            }
+        }
         Ok(Protocol {
             name: raw.name,
             waypoints: raw.waypoints,
@@ -555,6 +572,29 @@ mod tests {
             "ask_reliability is 0.5, expected a probability in (0.5, 1)",
         );
         refused("ask_reliability = 1.0", "ask_reliability is 1");
+        refused(
+            "[text]\nreverse = [7]",
+            "text.reverse names statement 7, expected a statement number from 1 to 6",
+        );
+        refused(
+            "[text]\nreverse = [0]",
+            "text.reverse names statement 0, expected a statement number from 1 to 6",
+        );
+        refused(
+            "[text]\nreverse = [3, 3]",
+            "text.reverse names statement 3 twice",
+        );
+        refused(
+            "[text]\nstatements = [\"One.\"]\nreverse = [2]",
+            "expected a statement number from 1 to 1",
+        );
+    }
+
+    #[test]
+    fn reverse_keyed_statements_are_read() {
+        let p = Protocol::from_toml_str("[text]\nreverse = [3, 1]\n", "t").unwrap();
+        assert_eq!(p.text.reverse, [3, 1]);
+        assert!(Protocol::paper().text.reverse.is_empty());
     }
 
     fn candidates(norm: &NamedNorm) -> Vec<String> {

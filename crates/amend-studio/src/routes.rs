@@ -1,6 +1,9 @@
 //! The HTTP API. Every handler checks its request (the extractors, then the session's
 //! actions), answers bad ones with 4xx and a JSON `{"error": "..."}`, and runs planning and
-//! database work off the async threads.
+//! database work off the async threads. The experimenter's routes are in [`experimenter`],
+//! behind their own door (loopback peers only).
+
+pub mod experimenter;
 
 use std::any::Any;
 use std::sync::{Arc, Mutex};
@@ -45,6 +48,7 @@ pub fn router(app: Arc<App>, access: impl Into<Access>) -> Router {
         .route("/api/sessions/{token}/stop", post(stop))
         .route("/api/sessions/{token}/statements", post(statements))
         .route("/api/sessions/{token}/timings", post(timings))
+        .merge(experimenter::routes())
         .fallback(|| async { StudioError::NotFound("no such page or API route".into()) })
         .method_not_allowed_fallback(|| async {
             (

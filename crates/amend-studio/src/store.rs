@@ -6,7 +6,8 @@
 //! correction and the plan it led to commit together), so a session always resumes from a
 //! consistent state. The schema is [`SCHEMA`] (version 1) followed by [`MIGRATIONS`], and is
 //! documented in docs/STUDIO.md: a new database runs them all, an older one the migrations it
-//! lacks, in one transaction, when the studio opens it.
+//! lacks, in one transaction, when the studio opens it. What the experimenter's view reads and
+//! writes (progress, voids, notes) is in `store/experimenter.rs`.
 
 use std::path::Path;
 
@@ -19,8 +20,11 @@ use crate::checkpoint::{self, Checkpointer, WRITER_PAGES};
 use crate::error::{Result, StudioError};
 use crate::world::PlanScore;
 
+mod experimenter;
+pub use experimenter::{Event, LatestDrag, Note, NoteKind, Progress, StudySession, Voided};
+
 /// The schema version this build writes (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = 2;
+pub const SCHEMA_VERSION: i64 = 3;
 
 /// The migrations from version 1: `(version, SQL)`, each taking the schema from the version
 /// before to this one.
@@ -28,9 +32,17 @@ pub const SCHEMA_VERSION: i64 = 2;
 /// Version 2, the adaptive interpretation: the belief after each correction (`corrections`
 /// `candidates` and `probabilities`, NULL under a fixed norm) and the active queries
 /// ("which one did you mean?") with their answers (`queries`).
-pub const MIGRATIONS: [(i64, &str); 1] = [(
-    2,
-    r#"
+///
+/// Version 3, the experimenter's view: a session may be voided (`sessions` `voided_at` and
+/// `void_reason`; a voided session stays in the database but counts in neither the balance
+/// nor the analysis), and every session has notes (`notes`, append-only: triggers refuse
+/// changing or deleting one), the voids and restorations among them. The case-insensitive
+/// index on participant labels ([`CASE_INSENSITIVE_LABELS`]) is added by the migration beside
+/// it, when no two labels already differ only in case.
+pub const MIGRATIONS: [(i64, &str); 2] = [
+    (
+        2,
+        r#"
 ALTER TABLE corrections ADD COLUMN candidates TEXT;
 ALTER TABLE corrections ADD COLUMN probabilities TEXT;
 
@@ -55,7 +67,36 @@ CREATE TABLE queries (
     PRIMARY KEY (session_id, block, iteration)
 );
 "#,
-)];
+    ),
+    (
+        3,
+        r#"
+ALTER TABLE sessions ADD COLUMN voided_at TEXT;
+ALTER TABLE sessions ADD COLUMN void_reason TEXT;
+
+CREATE TABLE notes (
+    id         INTEGER PRIMARY KEY,
+    session_id INTEGER NOT NULL REFERENCES sessions (id),
+    kind       TEXT NOT NULL CHECK (kind IN ('note', 'void', 'restore')),
+    text       TEXT NOT NULL,
+    created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+CREATE TRIGGER notes_are_not_changed BEFORE UPDATE ON notes
+    BEGIN SELECT RAISE(ABORT, 'notes are append-only: add a new note instead'); END;
+CREATE TRIGGER notes_are_not_deleted BEFORE DELETE ON notes
+    BEGIN SELECT RAISE(ABORT, 'notes are append-only: they are never deleted'); END;
+"#,
+    ),
+];
+
+/// The index that makes "P10" and "p10" one participant (SQLite's NOCASE folds ASCII letters,
+/// and labels are ASCII). Created by the migration to version 3 unless the database already
+/// holds two labels of one study that differ only in case: those stay as they are (both
+/// sessions are data), the exact-case index `sessions_participant` keeps guarding them, and
+/// the studio refuses every new clash itself ([`Store::participant_session`]); the
+/// experimenter's view lists them ([`Store::label_clashes`]).
+pub const CASE_INSENSITIVE_LABELS: &str = "CREATE UNIQUE INDEX sessions_participant_nocase
+    ON sessions (protocol, participant COLLATE NOCASE) WHERE mode = 'study';";
 
 /// The tables of version 1 (see [`MIGRATIONS`] for what later versions add). Times are UTC, ISO 8601 with milliseconds. JSON columns hold arrays of numbers
 /// or trajectories `{"waypoints": [[...], ...]}`; weights and features are in the order of the
@@ -406,6 +447,17 @@ pub struct SessionSummary {
     pub finished: bool,
 }
 
+/// A participant label already in use: the session that has it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TakenLabel {
+    /// The session's token.
+    pub token: String,
+    /// The label as it was stored (its case may differ from the one asked about).
+    pub label: String,
+    /// Whether that session is voided.
+    pub voided: bool,
+}
+
 /// The database.
 pub struct Store {
     conn: Connection,
@@ -481,6 +533,7 @@ pub fn open_connection(path: &Path) -> Result<Connection> {
 
 /// Runs `first` (the version-1 schema for a new database, else nothing) and every migration
 /// past `from`, then sets the version, in one transaction: a failure leaves the file as it was.
+/// Going past version 2 it adds [`CASE_INSENSITIVE_LABELS`] unless labels already clash.
 fn migrate(conn: &Connection, first: &str, from: i64) -> rusqlite::Result<()> {
     let mut script = format!("BEGIN; {first}");
     for (version, sql) in MIGRATIONS {
@@ -488,12 +541,29 @@ fn migrate(conn: &Connection, first: &str, from: i64) -> rusqlite::Result<()> {
             script.push_str(sql);
         }
     }
-    script.push_str(&format!("PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;"));
-    let result = conn.execute_batch(&script);
+    let result = conn.execute_batch(&script).and_then(|()| {
+        if from < 3 && label_clashes(conn)?.is_empty() {
+            conn.execute_batch(CASE_INSENSITIVE_LABELS)?;
+        }
+        conn.execute_batch(&format!("PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;"))
+    });
     if result.is_err() && !conn.is_autocommit() {
         let _ = conn.execute_batch("ROLLBACK;");
     }
     result
+}
+
+/// Pairs of participant labels of one study that differ only in case, as stored (the older
+/// session's first), oldest pair first.
+fn label_clashes(conn: &Connection) -> rusqlite::Result<Vec<[String; 2]>> {
+    let mut statement = conn.prepare(
+        "SELECT a.participant, b.participant FROM sessions a JOIN sessions b
+             ON a.protocol = b.protocol AND a.participant = b.participant COLLATE NOCASE
+                AND a.id < b.id
+         WHERE a.mode = 'study' AND b.mode = 'study' ORDER BY a.id, b.id",
+    )?;
+    let rows = statement.query_map([], |r| Ok([r.get(0)?, r.get(1)?]))?;
+    rows.collect()
 }
 
 fn insert_plan(tx: &Transaction<'_>, session: i64, plan: &PlanRow<'_>) -> Result<()> {
@@ -542,13 +612,15 @@ impl Store {
             .map_err(StudioError::db(format!("commit {what}")))
     }
 
-    /// How many study sessions of protocol `protocol` each cell holds (`counts[cell]`).
+    /// How many study sessions of protocol `protocol` each cell holds (`counts[cell]`), voided
+    /// ones left out: what the balanced assignment counts.
     pub fn cell_counts(&self, protocol: &str) -> Result<Vec<usize>> {
         let mut stmt = self
             .conn
             .prepare(
                 "SELECT cell, count(*) FROM sessions
-                 WHERE mode = 'study' AND protocol = ?1 AND cell IS NOT NULL GROUP BY cell",
+                 WHERE mode = 'study' AND protocol = ?1 AND cell IS NOT NULL AND voided_at IS NULL
+                 GROUP BY cell",
             )
             .map_err(StudioError::db("count participants per cell"))?;
         let rows = stmt
@@ -569,16 +641,44 @@ impl Store {
         Ok(counts)
     }
 
-    /// The token of the study session of `participant` under `protocol`, if there is one.
+    /// The token of the study session of `participant` under `protocol`, if there is one
+    /// (labels differing only in case are one participant).
     pub fn participant_token(&self, protocol: &str, participant: &str) -> Result<Option<String>> {
+        Ok(self
+            .participant_session(protocol, participant)?
+            .map(|taken| taken.token))
+    }
+
+    /// The study session under `protocol` whose participant label is `participant` up to
+    /// case ("P10" and "p10" are one participant), if there is one; the oldest, should the
+    /// database hold two from before labels were compared without case.
+    pub fn participant_session(
+        &self,
+        protocol: &str,
+        participant: &str,
+    ) -> Result<Option<TakenLabel>> {
         self.conn
             .query_row(
-                "SELECT token FROM sessions WHERE mode = 'study' AND protocol = ?1 AND participant = ?2",
+                "SELECT token, participant, voided_at IS NOT NULL FROM sessions
+                 WHERE mode = 'study' AND protocol = ?1 AND participant = ?2 COLLATE NOCASE
+                 ORDER BY id LIMIT 1",
                 [protocol, participant],
-                |r| r.get(0),
+                |r| {
+                    Ok(TakenLabel {
+                        token: r.get(0)?,
+                        label: r.get(1)?,
+                        voided: r.get(2)?,
+                    })
+                },
             )
             .optional()
             .map_err(StudioError::db("look up a participant"))
+    }
+
+    /// Pairs of participant labels of one study that differ only in case ("P10", "p10"), from
+    /// before the studio compared labels without case; oldest first. A new one is never made.
+    pub fn label_clashes(&self) -> Result<Vec<[String; 2]>> {
+        label_clashes(&self.conn).map_err(StudioError::db("look for labels differing in case"))
     }
 
     /// Creates a session, its blocks and its first plan in one transaction; returns its id.
@@ -898,13 +998,14 @@ impl Store {
         Ok(())
     }
 
-    /// Every session, newest first.
+    /// Every session but the voided ones, newest first: what the start screen offers to
+    /// resume (a voided session is not to be continued by mistake; its URL still opens it).
     pub fn sessions(&self) -> Result<Vec<SessionSummary>> {
         let mut stmt = self
             .conn
             .prepare(
                 "SELECT token, mode, participant, created_at, finished_at IS NOT NULL
-                 FROM sessions ORDER BY id DESC",
+                 FROM sessions WHERE voided_at IS NULL ORDER BY id DESC",
             )
             .map_err(StudioError::db("list sessions"))?;
         let rows = stmt

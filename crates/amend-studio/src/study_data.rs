@@ -1,6 +1,8 @@
 //! The study's results as read back from the database: per participant and norm, the plans'
 //! costs, the ratings and the statements. Export and analysis both start here.
 
+pub mod effort;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -41,6 +43,8 @@ pub struct BlockData {
     pub stopped_early: bool,
     /// Whether the statements are in.
     pub finished: bool,
+    /// What each correction and rating took: durations, drags, distance dragged.
+    pub effort: effort::BlockEffort,
 }
 
 /// An answer to "which one did you mean?".
@@ -80,6 +84,8 @@ pub struct ParticipantData {
     pub max_corrections: usize,
     /// Points of the scales.
     pub scale: u8,
+    /// The statements the protocol declares reverse-keyed (1-based).
+    pub reverse: Vec<usize>,
     /// The blocks in presentation order.
     pub blocks: Vec<BlockData>,
 }
@@ -116,7 +122,8 @@ fn query<T>(
         .map_err(StudioError::db("read results"))
 }
 
-/// Every study session in the database, oldest first.
+/// Every study session in the database, oldest first; voided ones (the experimenter's view)
+/// are left out of the analysis and the export.
 pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
     type SessionRow = (
         i64,
@@ -132,7 +139,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
         .prepare(
             "SELECT id, COALESCE(participant, ''), token, protocol, scene, COALESCE(instruction, ''),
                     cell, protocol_toml
-             FROM sessions WHERE mode = 'study' ORDER BY id",
+             FROM sessions WHERE mode = 'study' AND voided_at IS NULL ORDER BY id",
         )
         .map_err(StudioError::db("read sessions"))?;
     let sessions: Vec<SessionRow> = stmt
@@ -151,15 +158,16 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
         .map_err(StudioError::db("read sessions"))?
         .collect::<rusqlite::Result<Vec<_>>>()
         .map_err(StudioError::db("read sessions"))?;
-    let mut protocols: BTreeMap<String, (usize, u8)> = BTreeMap::new();
+    let mut protocols: BTreeMap<String, (usize, u8, Vec<usize>)> = BTreeMap::new();
     let mut out = Vec::new();
     for (id, participant, token, protocol, scene, instruction, cell, toml) in sessions {
-        let (max_corrections, scale) = match protocols.get(&toml) {
-            Some(v) => *v,
+        let (max_corrections, scale, reverse) = match protocols.get(&toml) {
+            Some(v) => v.clone(),
             None => {
                 let p = Protocol::from_toml_str(&toml, &format!("stored with session {token}"))?;
-                protocols.insert(toml.clone(), (p.max_corrections, p.scale));
-                (p.max_corrections, p.scale)
+                let v = (p.max_corrections, p.scale, p.text.reverse.clone());
+                protocols.insert(toml.clone(), v.clone());
+                v
             }
         };
         let mut blocks: Vec<BlockData> = query(
@@ -182,9 +190,13 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
                     statements: Vec::new(),
                     beliefs: Vec::new(),
                     answers: Vec::new(),
+                    effort: effort::BlockEffort::default(),
                 })
             },
         )?;
+        for b in &mut blocks {
+            b.effort = effort::load(conn, id, b.position as i64)?;
+        }
         type PlanRow = (i64, Option<f64>, Option<f64>, Option<f64>);
         let plans: Vec<PlanRow> = query(
             conn,
@@ -296,6 +308,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
             cell,
             max_corrections,
             scale,
+            reverse,
             blocks,
         });
     }

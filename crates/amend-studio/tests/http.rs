@@ -1441,10 +1441,14 @@ async fn a_version_1_database_is_migrated() {
             Some(json!({"waypoint": 4, "q": q, "norm": "velocity"})),
         )
         .await;
-    // Back to version 1: what version 2 added, removed.
+    // Back to version 1: what versions 3 and 2 added, removed.
     let conn = database(&studio);
     conn.execute_batch(
-        "DROP TABLE queries;
+        "DROP TABLE notes;
+         DROP INDEX sessions_participant_nocase;
+         ALTER TABLE sessions DROP COLUMN voided_at;
+         ALTER TABLE sessions DROP COLUMN void_reason;
+         DROP TABLE queries;
          ALTER TABLE corrections DROP COLUMN candidates;
          ALTER TABLE corrections DROP COLUMN probabilities;
          PRAGMA user_version = 1;",
@@ -1480,7 +1484,10 @@ async fn a_version_1_database_is_migrated() {
     drop(conn);
     let err = App::new(config(&studio.dir)).unwrap_err().to_string();
     assert!(
-        err.contains("has schema version 9, this studio reads version 2"),
+        err.contains(&format!(
+            "has schema version 9, this studio reads version {}",
+            amend_studio::store::SCHEMA_VERSION
+        )),
         "{err}"
     );
 }

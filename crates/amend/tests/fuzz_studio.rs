@@ -1,4 +1,4 @@
-//! Every JSON body the studio takes, fed mutated copies of valid bodies over a real socket
+//! Every JSON body the studio takes (the experimenter's view's too), fed mutated copies of valid bodies over a real socket
 //! (docs/RELIABILITY.md): the server never fails (no 500, no dropped connection), answers
 //! each input within a bound (a hang detector, not a timing), every refusal (4xx) is JSON
 //! with a message, and a refused request leaves the database exactly as it was.
@@ -171,5 +171,29 @@ fn every_body_of_the_studio_api() {
         &db,
         &at(&study, "statements"),
         &[r#"{"answers": [1, 2, 3, 4, 5, 6]}"#],
+    );
+    // The experimenter's view (this socket is loopback, its door): notes, then a void (its
+    // mutations then meet a voided session) and a restoration (they meet a restored one).
+    let experimenter = |what: &str| format!("/api/experimenter/sessions/{study}/{what}");
+    fuzz_valid(
+        &studio,
+        &db,
+        &experimenter("notes"),
+        &[
+            r#"{"text": "arrived 5 min late"}"#,
+            r#"{"text": "asked about \"over the table\"\n\texplained it"}"#,
+        ],
+    );
+    fuzz_valid(
+        &studio,
+        &db,
+        &experimenter("void"),
+        &[r#"{"reason": "test run by the experimenter"}"#],
+    );
+    fuzz_valid(
+        &studio,
+        &db,
+        &experimenter("restore"),
+        &[r#"{"reason": "voided by mistake"}"#],
     );
 }

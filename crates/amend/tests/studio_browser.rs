@@ -459,3 +459,194 @@ fn the_studio_in_a_real_browser() {
         median(&latency["commit_ms"]),
     );
 }
+
+/// The browser's prerequisites (the driver and Chromium), or None when AMEND_E2E=0 skips.
+fn browser() -> Option<(PathBuf, String)> {
+    if std::env::var("AMEND_E2E").as_deref() == Ok("0") {
+        eprintln!("the studio's browser test is skipped: AMEND_E2E=0");
+        return None;
+    }
+    let e2e = Path::new(env!("CARGO_MANIFEST_DIR")).join("../amend-studio/e2e");
+    assert!(
+        e2e.join("node_modules/playwright-core").is_dir(),
+        "the browser test needs its driver: run `npm ci` in {} (scripts/test does), or set AMEND_E2E=0 to skip it",
+        e2e.display()
+    );
+    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    assert!(
+        Path::new(&chromium).exists(),
+        "the browser test needs Chromium at {chromium} (apt-get install chromium; scripts/test does), or set AMEND_E2E=0 to skip it"
+    );
+    Some((e2e, chromium))
+}
+
+/// Participants per cell of `protocol` in `db`, voided sessions left out, counted here.
+fn counts_without_voided(db: &Connection, protocol: &amend_studio::Protocol) -> Vec<usize> {
+    let mut counts = vec![0; amend_studio::assignment::cells(protocol).len()];
+    let mut rows = db
+        .prepare("SELECT cell FROM sessions WHERE mode = 'study' AND voided_at IS NULL")
+        .unwrap();
+    for cell in rows.query_map([], |r| r.get::<_, i64>(0)).unwrap() {
+        counts[cell.unwrap() as usize] += 1;
+    }
+    counts
+}
+
+/// The experimenter's view (crates/amend-studio/e2e/experimenter.test.mjs): the sessions
+/// listed, a session followed live (its 3D view showing the dragged cup), voided with a
+/// reason after a refusal without one, two notes; checked here against the database.
+#[test]
+fn the_experimenter_page_in_a_real_browser() {
+    let Some((e2e, chromium)) = browser() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("result.json");
+    let mut node = Command::new("node");
+    node.arg("experimenter.test.mjs")
+        .current_dir(&e2e)
+        .env("AMEND_BIN", env!("CARGO_BIN_EXE_amend"))
+        .env("AMEND_E2E_DIR", dir.path().join("run"))
+        .env("AMEND_E2E_OUT", &out)
+        .env("CHROMIUM", &chromium);
+    if let Ok(shots) = std::env::var("AMEND_SCREENSHOTS") {
+        node.env("AMEND_SCREENSHOTS", PathBuf::from(shots));
+    }
+    let status = node.status().expect("node runs");
+    assert!(
+        status.success(),
+        "the experimenter's browser script failed (its output is above)"
+    );
+    let result: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let db = Connection::open_with_flags(
+        result["db"].as_str().unwrap(),
+        OpenFlags::SQLITE_OPEN_READ_ONLY,
+    )
+    .unwrap();
+    let token = |p: &str| result["tokens"][p].as_str().unwrap().to_string();
+
+    // Listed newest first, as the database has them.
+    let mut rows = db
+        .prepare("SELECT participant FROM sessions WHERE mode = 'study' ORDER BY id DESC")
+        .unwrap();
+    let stored: Vec<String> = rows
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    let listed: Vec<String> = serde_json::from_value(result["listed"].clone()).unwrap();
+    assert_eq!(listed, stored);
+    assert_eq!(
+        result["progress"]["E2"], "part 1 of 2 · 1 correction · correcting",
+        "E2 corrected once and rated"
+    );
+    assert_eq!(
+        result["progress"]["E3"],
+        "part 1 of 2 · 0 corrections · watching the goal"
+    );
+    assert_eq!(result["live_phases"], json!(["correcting", "rating"]));
+    // The 3D view drew the cup where the database has the participant's drag.
+    let cup: String = db
+        .query_row(
+            "SELECT cup FROM previews
+             WHERE session_id = (SELECT id FROM sessions WHERE token = ?1) ORDER BY id DESC",
+            [token("E1")],
+            |r| r.get(0),
+        )
+        .unwrap();
+    let cup: Vec<f64> = serde_json::from_str(&cup).unwrap();
+    let drawn: Vec<f64> = serde_json::from_value(result["drawn_drag"]["cup"].clone()).unwrap();
+    assert_eq!(drawn, cup, "the drawn cup is the stored target");
+    assert!(result["scene_drawn_share"].as_f64().unwrap() > 0.05);
+
+    // Voided with the reason typed, after the refusal without one.
+    assert_eq!(
+        result["void_refused"],
+        "the reason for voiding is empty: write one (1 to 500 characters)"
+    );
+    let (voided_at, reason): (Option<String>, Option<String>) = db
+        .query_row(
+            "SELECT voided_at, void_reason FROM sessions WHERE token = ?1",
+            [token("E1")],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    assert!(voided_at.is_some());
+    assert_eq!(reason.as_deref(), result["reason"].as_str());
+    let others: i64 = db
+        .query_row(
+            "SELECT count(*) FROM sessions WHERE voided_at IS NOT NULL",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(others, 1, "only E1 is voided");
+
+    // The notes, in order: the void's, then the two typed.
+    let mut rows = db
+        .prepare(
+            "SELECT kind, text FROM notes
+             WHERE session_id = (SELECT id FROM sessions WHERE token = ?1) ORDER BY id",
+        )
+        .unwrap();
+    let notes: Vec<(String, String)> = rows
+        .query_map([token("E1")], |r| Ok((r.get(0)?, r.get(1)?)))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    let typed: Vec<String> = serde_json::from_value(result["notes"].clone()).unwrap();
+    let expected = vec![
+        ("void".to_string(), reason.clone().unwrap()),
+        ("note".to_string(), typed[0].clone()),
+        ("note".to_string(), typed[1].clone()),
+    ];
+    assert_eq!(notes, expected);
+    let shown: Vec<(String, String)> = result["shown_notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| {
+            (
+                n["kind"].as_str().unwrap().to_string(),
+                n["text"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    assert_eq!(shown, expected, "the page shows the stored notes");
+
+    // The balance as shown: the database's counts without the voided session, its cell
+    // marked for the next participant as the assignment gives for them.
+    let protocol = amend_studio::Protocol::paper();
+    let counts = counts_without_voided(&db, &protocol);
+    let next = amend_studio::assignment::next(&protocol, &counts).cell;
+    let voided_cell: i64 = db
+        .query_row(
+            "SELECT cell FROM sessions WHERE token = ?1",
+            [token("E1")],
+            |r| r.get(0),
+        )
+        .unwrap();
+    for (c, row) in result["balance_after"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
+        assert_eq!(row["cell"], c);
+        assert_eq!(row["participants"], counts[c], "cell {c}");
+        assert_eq!(
+            row["voided"],
+            i64::from(c as i64 == voided_cell),
+            "cell {c}"
+        );
+        assert_eq!(row["next"], c == next, "cell {c}");
+    }
+    let before: usize = result["balance_before"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["participants"].as_u64().unwrap() as usize)
+        .sum();
+    assert_eq!(before, 4);
+    assert_eq!(counts.iter().sum::<usize>(), 3);
+}

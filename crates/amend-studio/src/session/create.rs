@@ -9,7 +9,7 @@ use super::{Block, Mode, Phase, Session, SessionLearner, with_store};
 use crate::assignment;
 use crate::error::{Result, StudioError};
 use crate::protocol::Protocol;
-use crate::store::{NewSession, PlanRow, Store};
+use crate::store::{NewSession, PlanRow, Store, TakenLabel};
 use crate::world::{SceneWorld, plan_ms};
 
 /// `POST /api/sessions`.
@@ -41,6 +41,29 @@ fn check_participant(label: &str) -> Result<&str> {
             "participant '{}' is not a valid label: expected 1 to 40 letters, digits, spaces, '.', '_' or '-'",
             label.chars().take(60).collect::<String>()
         )))
+    }
+}
+
+/// Why `label` cannot start a session: `taken` has it, up to case. Plain words, for the
+/// experimenter at the start screen.
+fn label_taken(label: &str, taken: &TakenLabel) -> String {
+    let same = if taken.label == label {
+        format!("The label '{label}' is taken: participant '{label}' already has a session.")
+    } else {
+        format!(
+            "The label '{label}' is taken: it is the same as '{}', who already has a session (labels count as the same whatever their capitals).",
+            taken.label
+        )
+    };
+    if taken.voided {
+        format!(
+            "{same} That session was voided; give this session another label, e.g. '{label}-2'."
+        )
+    } else {
+        format!(
+            "{same} To go on with it, choose Resume next to '{}'; for a new participant, use another label.",
+            taken.label
+        )
     }
 }
 
@@ -122,14 +145,8 @@ impl Session {
         // Assignment and creation under one lock, so that two participants enrolled at once
         // cannot both take the same emptiest cell.
         let mut guard = store.lock().unwrap_or_else(|p| p.into_inner());
-        if guard
-            .participant_token(&protocol.name, participant)?
-            .is_some()
-        {
-            return Err(StudioError::Conflict(format!(
-                "participant '{participant}' already has a session in study '{}': resume it from the session list",
-                protocol.name
-            )));
+        if let Some(taken) = guard.participant_session(&protocol.name, participant)? {
+            return Err(StudioError::Conflict(label_taken(participant, &taken)));
         }
         let counts = guard.cell_counts(&protocol.name)?;
         let condition = assignment::next(protocol, &counts);
@@ -233,6 +250,29 @@ mod tests {
         let err = check_participant("<script>").unwrap_err().to_string();
         assert!(err.contains("'<script>'"), "{err}");
         assert!(check_participant(&"x".repeat(41)).is_err());
+    }
+
+    #[test]
+    fn a_taken_label_is_refused_in_plain_words() {
+        let taken = |label: &str, voided| TakenLabel {
+            token: "0".repeat(32),
+            label: label.into(),
+            voided,
+        };
+        let exact = label_taken("P10", &taken("P10", false));
+        assert!(exact.starts_with("The label 'P10' is taken"), "{exact}");
+        assert!(exact.contains("Resume next to 'P10'"), "{exact}");
+        let case = label_taken("p10", &taken("P10", false));
+        assert!(
+            case.contains("the same as 'P10'") && case.contains("whatever their capitals"),
+            "{case}"
+        );
+        let voided = label_taken("p10", &taken("P10", true));
+        assert!(
+            voided.contains("was voided") && voided.contains("'p10-2'"),
+            "{voided}"
+        );
+        assert!(!voided.contains("Resume"), "{voided}");
     }
 
     #[test]

@@ -15,10 +15,13 @@ pub enum Study {
     /// Example: amend study export --db amend-studio.sqlite --out study.csv
     #[command(verbatim_doc_comment)]
     Export(ExportArgs),
-    /// Print per-condition means and a repeated-measures ANOVA on the norm (F, p) for the cost,
-    /// the two ratings and the six statements.
+    /// Print per-condition means and the paper's factorial ANOVA for the cost, the two
+    /// ratings and the six statements: scene and instruction between subjects, norm (and time,
+    /// for the cost) within, every interaction (F, df, p, partial eta squared); Tukey's HSD of
+    /// the norms within each scene; the order term; reverse-keyed statements scored reversed.
     ///
     /// Example: amend study analyze --db amend-studio.sqlite
+    ///          amend study analyze --db amend-studio.sqlite --json > analysis.json
     #[command(verbatim_doc_comment)]
     Analyze(AnalyzeArgs),
 }
@@ -41,6 +44,11 @@ pub struct AnalyzeArgs {
     /// The study database.
     #[arg(long, value_name = "FILE")]
     db: PathBuf,
+
+    /// Print everything as one JSON object (every effect's sums of squares and error term,
+    /// the cells, the comparisons, and why a design was not run) instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Runs the command.
@@ -66,7 +74,12 @@ pub fn run(study: Study) -> Result<()> {
         }
         Study::Analyze(args) => {
             let participants = load(&open_existing(&args.db)?)?;
-            super::print_all(&analysis::analyze(&participants).to_string())
+            let analysis = analysis::analyze(&participants);
+            if args.json {
+                super::print_all(&serde_json::to_string_pretty(&analysis.to_json())?)
+            } else {
+                super::print_all(&analysis.to_string())
+            }
         }
     }
 }

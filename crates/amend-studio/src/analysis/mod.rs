@@ -1,24 +1,43 @@
-//! The study's first analysis: per-condition means and a repeated-measures ANOVA on the norm.
+//! The study's analysis: per-condition means, the paper's factorial ANOVA, Tukey's HSD of the
+//! norms within each scene, the order term, and the answers to the queries.
 //!
 //! Each participant contributes one value per norm and measure (below), from the norms whose
-//! statements are in. Means are over participants per (scene, instruction, norm). The ANOVA is
-//! one-way within subjects, the norm the factor, over the participants with a value under every
-//! norm (anofox-statistics' `repeated_measures_anova`): with two norms its F(1, n - 1) is the
-//! square of the paired t. The paper's full mixed design (scene and instruction between
-//! subjects, iteration within) is in docs/STUDIO.md, run on the exported CSV.
+//! statements are in; for the cost also one per plan 0..max_corrections (the last plan carried
+//! forward after "It's right now"). Means are over participants per (scene, instruction,
+//! norm). Per measure:
+//!
+//! - a one-way repeated-measures ANOVA on the norm alone, over the participants with a value
+//!   under every norm (anofox-statistics' `repeated_measures_anova`; with two norms its
+//!   F(1, n - 1) is the square of the paired t);
+//! - the paper's factorial design ([`factorial`](mod@factorial)): scene and instruction between subjects,
+//!   norm (and for the cost, time) within, every interaction, Type III sums of squares, F, p
+//!   and partial eta squared ([`split_plot`]); Tukey's HSD of the norms within each scene
+//!   ([`tukey`]); the order of the norms as a third between factor, whose interaction with the
+//!   norm is the effect of a norm's position. When the data cannot support a design (a between
+//!   cell with fewer than 2 participants, no residual variance) it says why instead.
+//!
+//! Statements the protocol declares reverse-keyed (`text.reverse`) are scored reversed,
+//! scale + 1 - rating, and flagged.
 //!
 //! The answers to "which one did you mean?" (adaptive parts with `ask = true`) measure the
 //! paper's H2 per person: for every candidate norm, each participant's share of the queries
 //! showing it in which they chose it, summarised per (scene, instruction), and a two-sided
 //! exact sign test over participants of whether that share is above or below one half.
 
+pub mod factorial;
+pub mod split_plot;
+pub mod tukey;
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 
 use anofox_statistics::repeated_measures_anova;
+use serde::Serialize;
+use serde_json::{Value, json};
 
 use crate::error::{Result, StudioError};
 use crate::study_data::{BlockData, ParticipantData};
+use factorial::{Factorial, Outcome, factorial};
 
 /// A per-participant, per-norm value.
 #[derive(Debug, Clone, Copy)]
@@ -27,21 +46,49 @@ pub struct Measure {
     pub name: &'static str,
     /// What it is.
     pub description: &'static str,
-    value: fn(&BlockData, usize) -> Option<f64>,
+    /// The statement it is (1-based), for the statements: they may be reverse-keyed.
+    pub statement: Option<usize>,
+    value: fn(&BlockData, &ParticipantData) -> Option<f64>,
+    /// Per time level (plan 0..max_corrections), when the measure has one: then the
+    /// factorial design has time as a within factor.
+    series: Option<SeriesFn>,
 }
+
+/// A measure's values per time level, if the participant has them.
+type SeriesFn = fn(&BlockData, &ParticipantData) -> Option<Vec<f64>>;
 
 fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
     let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
     (n > 0).then(|| sum / n as f64)
 }
 
-/// Mean normalised cost of the plans after corrections 1..=max, the last plan carried forward
-/// when the participant stopped earlier (the robot keeps its last plan).
-fn carried_cost(b: &BlockData, max: usize) -> Option<f64> {
+/// The normalised cost of plans 0..=max, the last plan carried forward when the participant
+/// stopped earlier (the robot keeps its last plan).
+fn carried_costs(b: &BlockData, max: usize) -> Option<Vec<f64>> {
     let costs: Option<Vec<f64>> = b.costs.iter().copied().collect();
     let costs = costs?;
     let last = *costs.last()?;
-    mean((1..=max).map(|i| costs.get(i).copied().unwrap_or(last)))
+    Some(
+        (0..=max)
+            .map(|i| costs.get(i).copied().unwrap_or(last))
+            .collect(),
+    )
+}
+
+/// Mean normalised cost of the plans after corrections 1..=max, the last plan carried forward.
+fn carried_cost(b: &BlockData, max: usize) -> Option<f64> {
+    mean(carried_costs(b, max)?.into_iter().skip(1))
+}
+
+/// Statement `k`'s rating as analysed: reversed (scale + 1 - rating) if the participant's
+/// protocol declares it reverse-keyed.
+fn statement_score(b: &BlockData, p: &ParticipantData, k: usize) -> Option<f64> {
+    let rating = f64::from(*b.statements.get(k - 1)?);
+    Some(if p.reverse.contains(&k) {
+        f64::from(p.scale) + 1.0 - rating
+    } else {
+        rating
+    })
 }
 
 macro_rules! statement {
@@ -49,7 +96,9 @@ macro_rules! statement {
         Measure {
             name: $name,
             description: concat!("agreement with statement ", $k),
-            value: |b, _| b.statements.get($k - 1).map(|&r| f64::from(r)),
+            statement: Some($k),
+            value: |b, p| statement_score(b, p, $k),
+            series: None,
         }
     };
 }
@@ -58,23 +107,31 @@ macro_rules! statement {
 pub const MEASURES: [Measure; 10] = [
     Measure {
         name: "cost",
-        description: "mean normalised cost of the plans after corrections 1..5 (last carried forward)",
-        value: carried_cost,
+        description: "mean normalised cost of the plans after corrections 1..5 (last carried forward); its factorial ANOVA has time (plans 0..5) within",
+        statement: None,
+        value: |b, p| carried_cost(b, p.max_corrections),
+        series: Some(|b, p| carried_costs(b, p.max_corrections)),
     },
     Measure {
         name: "final_cost",
         description: "normalised cost of the last plan",
+        statement: None,
         value: |b, _| b.costs.last().copied().flatten(),
+        series: None,
     },
     Measure {
         name: "rating_corrected",
         description: "mean rating: the corrected trajectory matches what I had in mind",
+        statement: None,
         value: |b, _| mean(b.ratings.iter().map(|r| f64::from(r.0))),
+        series: None,
     },
     Measure {
         name: "rating_planned",
         description: "mean rating: the planned trajectory matches what I had in mind",
+        statement: None,
         value: |b, _| mean(b.ratings.iter().map(|r| f64::from(r.1))),
+        series: None,
     },
     statement!(1, "statement_1"),
     statement!(2, "statement_2"),
@@ -85,11 +142,11 @@ pub const MEASURES: [Measure; 10] = [
 ];
 
 /// Mean, standard deviation (n - 1) and count.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Summary {
     /// Mean.
     pub mean: f64,
-    /// Sample standard deviation (NaN for one value).
+    /// Sample standard deviation (NaN for one value; null in JSON).
     pub sd: f64,
     /// Number of participants.
     pub n: usize,
@@ -107,7 +164,7 @@ fn summary(values: &[f64]) -> Summary {
 }
 
 /// A one-way repeated-measures ANOVA.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RmAnova {
     /// F of the within-subjects factor.
     pub f: f64,
@@ -147,12 +204,16 @@ pub fn rm_anova(rows: &[Vec<f64>]) -> Result<RmAnova> {
 pub struct MeasureResult {
     /// The measure.
     pub measure: Measure,
+    /// Whether it is a statement some participant's protocol declares reverse-keyed (its
+    /// values are then reversed, scale + 1 - rating).
+    pub reversed: bool,
     /// Per (scene, instruction) and norm.
     pub means: BTreeMap<(String, String), BTreeMap<String, Summary>>,
-    /// The ANOVA on the norm, or why there is none.
+    /// The one-way ANOVA on the norm, or why there is none.
     pub anova: std::result::Result<(usize, RmAnova), String>,
+    /// The factorial design, its post-hoc comparisons and the order term.
+    pub factorial: Factorial,
 }
-
 /// The answers to the queries, per candidate norm.
 #[derive(Debug, Clone, PartialEq)]
 pub struct QueryAnalysis {
@@ -168,7 +229,7 @@ pub struct QueryAnalysis {
 }
 
 /// A two-sided exact sign test of participants' shares against one half.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SignTest {
     /// Participants who chose the norm in more than half of the queries showing it.
     pub more: usize,
@@ -286,12 +347,12 @@ pub fn analyze(participants: &[ParticipantData]) -> Analysis {
     for measure in MEASURES {
         let mut cells: BTreeMap<(String, String), BTreeMap<String, Vec<f64>>> = BTreeMap::new();
         let mut rows: Vec<Vec<f64>> = Vec::new();
+        // Per participant: per norm, one value per time level; None if a norm is missing.
+        let mut series: Vec<Option<factorial::Row>> = Vec::new();
         for p in participants {
-            let values: BTreeMap<&str, f64> = p
-                .blocks
-                .iter()
-                .filter(|b| b.finished)
-                .filter_map(|b| Some((b.norm.as_str(), (measure.value)(b, p.max_corrections)?)))
+            let finished = || p.blocks.iter().filter(|b| b.finished);
+            let values: BTreeMap<&str, f64> = finished()
+                .filter_map(|b| Some((b.norm.as_str(), (measure.value)(b, p)?)))
                 .collect();
             for (norm, v) in &values {
                 cells
@@ -305,6 +366,13 @@ pub fn analyze(participants: &[ParticipantData]) -> Analysis {
                 .iter()
                 .map(|n| values.get(n.as_str()).copied())
                 .collect();
+            series.push(match measure.series {
+                Some(by_time) => norms
+                    .iter()
+                    .map(|n| by_time(finished().find(|b| b.norm == *n)?, p))
+                    .collect(),
+                None => row.as_ref().map(|r| r.iter().map(|v| vec![*v]).collect()),
+            });
             rows.extend(row);
         }
         if cells.is_empty() {
@@ -322,6 +390,12 @@ pub fn analyze(participants: &[ParticipantData]) -> Analysis {
                 .map(|a| (rows.len(), a))
                 .map_err(|e| e.to_string())
         };
+        let times = series
+            .iter()
+            .flatten()
+            .next()
+            .and_then(|r| r.first())
+            .map_or(1, Vec::len);
         let means = cells
             .into_iter()
             .map(|(k, by_norm)| {
@@ -333,8 +407,12 @@ pub fn analyze(participants: &[ParticipantData]) -> Analysis {
             .collect();
         results.push(MeasureResult {
             measure,
+            reversed: measure
+                .statement
+                .is_some_and(|k| participants.iter().any(|p| p.reverse.contains(&k))),
             means,
             anova,
+            factorial: factorial(participants, &series, &norms, times),
         });
     }
     Analysis {
@@ -346,11 +424,155 @@ pub fn analyze(participants: &[ParticipantData]) -> Analysis {
     }
 }
 
+/// Cells keyed by (scene, instruction) as a JSON list.
+fn cells_json(cells: &BTreeMap<(String, String), BTreeMap<String, Summary>>) -> Value {
+    cells
+        .iter()
+        .map(|((scene, instruction), by_norm)| {
+            json!({"scene": scene, "instruction": instruction, "by_norm": by_norm})
+        })
+        .collect()
+}
+
+impl Analysis {
+    /// Everything, as JSON (`amend study analyze --json`): what the text shows and the full
+    /// tables (sums of squares, error terms, cells). Non-finite numbers are null.
+    pub fn to_json(&self) -> Value {
+        let results: Vec<Value> = self
+            .results
+            .iter()
+            .map(|r| {
+                json!({
+                    "measure": r.measure.name,
+                    "description": r.measure.description,
+                    "reverse_keyed": r.reversed,
+                    "means": cells_json(&r.means),
+                    "one_way_anova": match &r.anova {
+                        Ok((n, a)) => json!({"status": "done", "participants": n, "result": a}),
+                        Err(why) => json!({"status": "unsupported", "message": why}),
+                    },
+                    "factorial": r.factorial,
+                })
+            })
+            .collect();
+        let queries = self.queries.as_ref().map(|q| {
+            json!({
+                "answers": q.answers,
+                "norms": q.norms,
+                "shares": cells_json(&q.shares),
+                "sign_tests": q.tests,
+            })
+        });
+        json!({
+            "participants": self.participants,
+            "finished": self.finished,
+            "norms": self.norms,
+            "results": results,
+            "queries": queries,
+        })
+    }
+}
+
 fn p_text(p: f64) -> String {
     if p < 1e-4 {
         "p < 0.0001".into()
     } else {
         format!("p = {p:.4}")
+    }
+}
+
+/// "F(1, 22) = 4.7184, p = 0.0410, partial eta^2 = 0.177".
+fn effect_text(e: &split_plot::Effect) -> String {
+    format!(
+        "F({}, {}) = {:.4}, {}, partial eta^2 = {:.3}",
+        e.df,
+        e.df_error,
+        e.f,
+        p_text(e.p),
+        e.partial_eta_squared
+    )
+}
+
+fn write_factorial(f: &mut fmt::Formatter<'_>, x: &Factorial) -> fmt::Result {
+    let left_out = if x.left_out > 0 {
+        format!(
+            ", {} left out for a missing within cell (a norm not finished)",
+            x.left_out
+        )
+    } else {
+        String::new()
+    };
+    match &x.design {
+        Outcome::Unsupported { message, .. } => {
+            writeln!(
+                f,
+                "  factorial ANOVA ({} participants{left_out}): not run: {message}",
+                x.participants
+            )?;
+        }
+        Outcome::Done { result } => {
+            let factors = |list: &[(String, Vec<String>)]| {
+                list.iter()
+                    .map(|(n, l)| format!("{n} ({})", l.len()))
+                    .collect::<Vec<_>>()
+                    .join(" x ")
+            };
+            writeln!(
+                f,
+                "  factorial ANOVA, {} participants{left_out}; between: {}; within: {}{}",
+                x.participants,
+                if result.between.is_empty() {
+                    "none".to_string()
+                } else {
+                    factors(&result.between)
+                },
+                factors(&result.within),
+                if result.dropped.is_empty() {
+                    String::new()
+                } else {
+                    format!("; one level only, left out: {}", result.dropped.join(", "))
+                }
+            )?;
+            for e in &result.effects {
+                writeln!(f, "    {:<40} {}", e.name, effect_text(e))?;
+            }
+        }
+    }
+    for scene in &x.tukey {
+        for c in &scene.comparisons {
+            writeln!(
+                f,
+                "  Tukey HSD in {} ({} participants): {} - {} = {:.4}, q({}, {}) = {:.4}, {}; HSD at 0.05 = {:.4}",
+                scene.scene,
+                scene.participants,
+                c.second,
+                c.first,
+                c.difference,
+                scene.means.len(),
+                c.df,
+                c.q,
+                p_text(c.p),
+                c.hsd
+            )?;
+        }
+    }
+    match &x.order {
+        Outcome::Unsupported { message, .. } => {
+            writeln!(f, "  order term: not run: {message}")
+        }
+        Outcome::Done { result } if result.is_empty() => {
+            writeln!(f, "  order term: every participant had the same order")
+        }
+        Outcome::Done { result } => {
+            writeln!(
+                f,
+                "  order term (the order of the norms as a third between factor; order x norm is the norm's position; its interactions with scene and instruction in --json):"
+            )?;
+            for e in result.iter().filter(|e| e.between == ["order"]) {
+                writeln!(f, "    {:<40} {}", e.name, effect_text(e))?;
+            }
+            Ok(())
+        }
     }
 }
 
@@ -368,19 +590,25 @@ impl fmt::Display for Analysis {
             "values per participant and norm, from norms whose statements are in; cells: mean (sd, n)"
         )?;
         for r in &self.results {
-            writeln!(f, "\n{}: {}", r.measure.name, r.measure.description)?;
+            let flag = if r.reversed {
+                " [reverse-keyed: scored scale + 1 - rating]"
+            } else {
+                ""
+            };
+            writeln!(f, "\n{}: {}{flag}", r.measure.name, r.measure.description)?;
             write_cells(f, &self.norms, &r.means)?;
             match &r.anova {
                 Ok((n, a)) => writeln!(
                     f,
-                    "  repeated-measures ANOVA on the norm, {n} participants: F({}, {}) = {:.4}, {}",
+                    "  repeated-measures ANOVA on the norm alone, {n} participants: F({}, {}) = {:.4}, {}",
                     a.df_effect,
                     a.df_error,
                     a.f,
                     p_text(a.p)
                 )?,
-                Err(why) => writeln!(f, "  no ANOVA: {why}")?,
+                Err(why) => writeln!(f, "  no one-way ANOVA: {why}")?,
             }
+            write_factorial(f, &r.factorial)?;
         }
         if let Some(q) = &self.queries {
             writeln!(
@@ -502,6 +730,7 @@ mod tests {
             finished,
             beliefs: Vec::new(),
             answers: Vec::new(),
+            effort: Default::default(),
         }
     }
 
@@ -537,6 +766,7 @@ mod tests {
                 cell: Some(0),
                 max_corrections: 3,
                 scale: 7,
+                reverse: Vec::new(),
                 blocks: vec![b],
             }
         };
@@ -605,6 +835,7 @@ mod tests {
             cell: Some(0),
             max_corrections: 1,
             scale: 7,
+            reverse: Vec::new(),
             blocks: vec![
                 block("euclidean", &[1.0, e], &[(3, 3)], true),
                 block("velocity", &[1.0, v], &[(5, 5)], finished),
@@ -627,7 +858,21 @@ mod tests {
         let (n, anova) = cost.anova.as_ref().unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(*n, 2);
         assert_eq!(anova.df_error, 1.0);
+        // The factorial design leaves P3 out (a missing within cell) and says so; with one
+        // scene and one instruction only the norm is left, on 2 - 1 = 1 df.
+        assert_eq!(
+            (cost.factorial.participants, cost.factorial.left_out),
+            (2, 1)
+        );
+        let table = cost.factorial.design.done().unwrap();
+        assert_eq!(table.dropped, ["scene", "instruction"]);
+        let norm = table.effect("norm").unwrap();
+        assert_eq!((norm.df, norm.df_error), (1.0, 1.0));
         let text = a.to_string();
         assert!(text.contains("F(1, 1)"), "{text}");
+        assert!(
+            text.contains("1 left out for a missing within cell"),
+            "{text}"
+        );
     }
 }
