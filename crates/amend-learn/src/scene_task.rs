@@ -12,7 +12,8 @@ use amend_robot::{FeatureSet, Robot, Scene};
 use crate::error::LearnError;
 use crate::task::Task;
 
-/// How far the via-point seeds of [`Task::plan_best`] reach (radians per joint).
+/// How far the via-point seeds of [`Task::plan_best`] (and of the learner's plans, with
+/// [`SceneTask::with_learner_restarts`]) reach (radians per joint).
 const SEED_AMPLITUDE: f64 = 0.6;
 
 /// A robot task whose learned features are a subset of the scene's.
@@ -24,6 +25,7 @@ pub struct SceneTask {
     truth_names: Vec<String>,
     waypoints: usize,
     restarts: usize,
+    learner_restarts: usize,
     efficiency: usize,
 }
 
@@ -70,8 +72,18 @@ impl SceneTask {
             task,
             waypoints,
             restarts,
+            learner_restarts: 0,
             efficiency,
         })
+    }
+
+    /// Plans with learned weights ([`Task::plan`]) from `restarts` via-point seeds as well as
+    /// the straight line and the warm start (default 0). With the `restarts` of
+    /// [`SceneTask::new`], the learner plans from the same seeds as xi*, and can reach the
+    /// optimum's basin wherever it lies.
+    pub fn with_learner_restarts(mut self, restarts: usize) -> Self {
+        self.learner_restarts = restarts;
+        self
     }
 
     /// The task of `scene` as its `[preferences]` pose it: the robot learns the preferred
@@ -222,9 +234,25 @@ impl Task for SceneTask {
     }
 
     fn plan(&self, weights: &[f64], warm: Option<&Trajectory>) -> Solution {
+        let weights = self.full_weights(&self.learned, weights);
         let mut seeds = vec![self.initial()];
+        if self.learner_restarts > 0 {
+            let problem = self
+                .task
+                .problem(&weights)
+                .expect("finite weights, one per feature (checked by the callers)");
+            seeds.extend(
+                via_point_seeds(
+                    &problem,
+                    self.waypoints,
+                    self.learner_restarts,
+                    SEED_AMPLITUDE,
+                )
+                .expect("n >= 3"),
+            );
+        }
         seeds.extend(warm.cloned());
-        self.plan_from(&self.full_weights(&self.learned, weights), &seeds)
+        self.plan_from(&weights, &seeds)
     }
 
     fn plan_best(&self, truth: &[f64]) -> Solution {

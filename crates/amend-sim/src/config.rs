@@ -49,12 +49,27 @@ pub struct ExperimentConfig {
     /// True weights are drawn uniformly with magnitudes in [min, max] and random signs, with
     /// both signs present when there are two or more types. Default [0.5, 2.0].
     pub weight_magnitude: [f64; 2],
+    /// Which random environments: `paper` (the default: objects up to 12 cm from the straight
+    /// line's tip path, weights of both signs) or `detour` (every object centred within 2 cm of
+    /// that path and every weight positive, so that avoiding them means leaving the path).
+    pub family: Family,
     /// How beta is tuned per norm.
     pub tuning: TuningConfig,
     /// The planner.
     pub planner: PlannerConfig,
     /// The user-study analogue in the two study scenes.
     pub study: StudyConfig,
+}
+
+/// The family of random environments.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Family {
+    /// The paper's: objects around the path, true weights of random sign.
+    #[default]
+    Paper,
+    /// Objects on the path, true weights positive: the optimum must leave the path.
+    Detour,
 }
 
 /// beta is tuned per norm on environments separate from the evaluation ones.
@@ -114,6 +129,10 @@ pub struct PlannerConfig {
     /// Via-point seeds, besides the straight line, when planning the optimal trajectory.
     /// Default 6.
     pub restarts: usize,
+    /// Via-point seeds, besides the straight line and the previous plan, when the learner
+    /// plans with its weights. Default 0, the paper's one-seed planner; `restarts` plans the
+    /// learner from the same seeds as xi*.
+    pub learner_restarts: usize,
 }
 
 /// The user-study analogue: the two study scenes, each learning run with a simulated user.
@@ -160,6 +179,7 @@ impl Default for ExperimentConfig {
             users: vec![UserModel::Largest],
             noise: 0.0,
             weight_magnitude: [0.5, 2.0],
+            family: Family::Paper,
             tuning: TuningConfig::default(),
             planner: PlannerConfig::default(),
             study: StudyConfig::default(),
@@ -185,6 +205,7 @@ impl Default for PlannerConfig {
         Self {
             smoothness: 1.0,
             restarts: 6,
+            learner_restarts: 0,
         }
     }
 }

@@ -9,6 +9,7 @@ pub mod experiment;
 pub mod figures;
 pub mod in_memory;
 pub mod median;
+pub mod optima;
 pub mod planning_set;
 pub mod results;
 pub mod robot_world;

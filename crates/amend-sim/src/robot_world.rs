@@ -10,7 +10,7 @@ use amend_robot::{AxisBox, Robot, Scene};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::ExperimentConfig;
+use crate::config::{ExperimentConfig, Family};
 use crate::error::SimError;
 use crate::figures::TipPaths;
 use crate::seeds::derive;
@@ -27,7 +27,9 @@ pub struct RobotWorld {
     settings: TaskSettings,
     waypoints: usize,
     restarts: usize,
+    learner_restarts: usize,
     weight_magnitude: [f64; 2],
+    family: Family,
     seed: u64,
 }
 
@@ -51,7 +53,9 @@ impl RobotWorld {
             settings,
             waypoints: config.waypoints,
             restarts: config.planner.restarts,
+            learner_restarts: config.planner.learner_restarts,
             weight_magnitude: config.weight_magnitude,
+            family: config.family,
             seed: config.seed,
         })
     }
@@ -59,7 +63,8 @@ impl RobotWorld {
     /// A random scene: `types` object types with `instances` boxes each, placed around the tip's
     /// path along the straight line from start to goal (so that they matter), and true weights
     /// with random signs (both present when there are two or more types). Hidden types are
-    /// drawn as the last ones (`types` counts them).
+    /// drawn as the last ones (`types` counts them). In the detour family the boxes are
+    /// centred on the path (within 2 cm) and every weight is positive.
     pub fn random_scene(
         &self,
         types: usize,
@@ -90,10 +95,14 @@ impl RobotWorld {
                     rng.random_range(0.03..0.06),
                     rng.random_range(0.03..0.06),
                 ];
+                let (across, vertical) = match self.family {
+                    Family::Paper => (0.12, 0.08),
+                    Family::Detour => (0.02, 0.02),
+                };
                 let mut centre = [
-                    tip.x + rng.random_range(-0.12..0.12),
-                    tip.y + rng.random_range(-0.12..0.12),
-                    tip.z + rng.random_range(-0.08..0.08),
+                    tip.x + rng.random_range(-across..across),
+                    tip.y + rng.random_range(-across..across),
+                    tip.z + rng.random_range(-vertical..vertical),
                 ];
                 centre[2] = centre[2].max(table_top + half[2] + 0.01);
                 let shape = AxisBox::new(centre, half, "random object")?;
@@ -115,7 +124,9 @@ impl RobotWorld {
                 }
             })
             .collect();
-        if types >= 2 && (truth.iter().all(|w| *w > 0.0) || truth.iter().all(|w| *w < 0.0)) {
+        if self.family == Family::Detour {
+            truth.iter_mut().for_each(|w| *w = w.abs());
+        } else if types >= 2 && (truth.iter().all(|w| *w > 0.0) || truth.iter().all(|w| *w < 0.0)) {
             let flip = rng.random_range(0..types);
             truth[flip] = -truth[flip];
         }
@@ -140,7 +151,8 @@ impl RobotWorld {
             self.settings.clone(),
             self.waypoints,
             self.restarts,
-        )?)
+        )?
+        .with_learner_restarts(self.learner_restarts))
     }
 }
 
@@ -182,7 +194,7 @@ impl World for RobotWorld {
                 )?;
                 Ok(StudyScene {
                     name: name.to_string(),
-                    task: posed.task,
+                    task: posed.task.with_learner_restarts(self.learner_restarts),
                     truth: posed.truth.unwrap_or_default(),
                 })
             })

@@ -28,6 +28,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 ///   amend sim --config my.toml --tuning results/my-tuning --shard 3/8 --out results/my-3
 ///   amend sim merge --out results/my results/my-shard-*
 ///   amend sim compare results/paper            # which norms differ, per cell, significantly
+///   amend sim optima                           # is each optimum a detour or a re-timing?
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, args_conflicts_with_subcommands = true)]
 pub struct Args {
@@ -50,6 +51,21 @@ enum Action {
     /// 95% interval, and every pair by the Wilcoxon signed-rank test, Holm-corrected per cell.
     /// "ties" lists the norms not significantly worse than the cell's best.
     Compare(CompareArgs),
+    /// How each evaluation environment's optimum xi* departs from the straight line, seen at
+    /// the tip: a re-timing (the tip keeps to the straight path and runs ahead of it or lags,
+    /// which lowers costs summed over evenly timed waypoints) or a detour (it leaves the path),
+    /// counted per cell. Plans xi* as the sweep does, without running the sweep.
+    Optima(OptimaArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct OptimaArgs {
+    #[command(flatten)]
+    experiment: ConfigArgs,
+
+    /// Print every environment and cell as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -300,6 +316,7 @@ fn print_summary(summary: &Summary, dir: &std::path::Path, json: bool) -> Result
 pub fn run(args: Args) -> Result<()> {
     match args.action {
         Some(Action::Compare(c)) => compare_norms(&c),
+        Some(Action::Optima(o)) => optima(&o),
         Some(Action::Merge(m)) => {
             let first = m.shards.first().expect("clap requires one");
             let text = std::fs::read_to_string(first.join("config.toml")).with_context(|| {
@@ -377,6 +394,38 @@ pub fn run(args: Args) -> Result<()> {
             print_summary(&summary, &out, run.json)
         }
     }
+}
+
+/// `amend sim optima`: re-timings and detours per cell.
+fn optima(args: &OptimaArgs) -> Result<()> {
+    let (config, _) = load_config(&args.experiment)?;
+    let world = RobotWorld::new(&config)?;
+    let optima = amend_sim::optima::optima(&world, &config)?;
+    let cells = amend_sim::optima::shares(&optima);
+    if args.json {
+        let all = serde_json::json!({ "environments": optima, "cells": cells });
+        return super::print_all(&serde_json::to_string_pretty(&all)?);
+    }
+    let mut text = String::from(
+        "xi* against the straight line, at the tip: detour if its largest sideways shift is at least\n\
+         its largest shift along the path, re-timing otherwise, straight under 1 mm\n\n\
+         cell (K x M, hidden)  environments  detours  re-timings  straight  median sideways, along (m)\n",
+    );
+    for c in &cells {
+        text.push_str(&format!(
+            "{:>4} x {} ({}){:>19}{:>9}{:>12}{:>10}   {:.3}, {:.3}\n",
+            c.types,
+            c.instances,
+            c.hidden,
+            c.environments,
+            c.detours,
+            c.retimings,
+            c.straight,
+            c.median_sideways,
+            c.median_along
+        ));
+    }
+    super::print_all(&text)
 }
 
 /// `amend sim compare`: the paired comparison of norms, per cell.
