@@ -334,3 +334,60 @@ fn a_shard_takes_the_tuning_of_sim_tune() {
         &["its tuning was made for another configuration"],
     );
 }
+
+/// `amend sim optima`: one entry per evaluation environment (4 cells x 4 environments in the
+/// quick profile), counts that add up per cell, and a family the configuration refuses by name.
+#[test]
+fn sim_optima_counts_every_environment() {
+    let out = amend()
+        .args(["sim", "optima", "--profile", "quick", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let environments = v["environments"].as_array().unwrap();
+    assert_eq!(environments.len(), 16);
+    for e in environments {
+        let kind = e["kind"].as_str().unwrap();
+        assert!(["detour", "re-timing", "straight"].contains(&kind), "{e}");
+        let (along, sideways) = (
+            e["departure"]["along"].as_f64().unwrap(),
+            e["departure"]["sideways"].as_f64().unwrap(),
+        );
+        assert_eq!(
+            kind == "detour",
+            sideways >= along && along.max(sideways) >= 1e-3
+        );
+    }
+    let cells = v["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 4);
+    for c in cells {
+        let n = |k: &str| c[k].as_u64().unwrap();
+        assert_eq!(
+            n("detours") + n("retimings") + n("straight"),
+            n("environments")
+        );
+        assert_eq!(n("environments"), 4);
+    }
+    let text = amend()
+        .args(["sim", "optima", "--profile", "quick"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(text.stdout).unwrap();
+    assert!(
+        text.contains("re-timings") && text.contains("1 x 1 (0)"),
+        "{text}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "family = \"maze\"\n").unwrap();
+    refused(
+        &["sim", "optima", "--config", bad.to_str().unwrap()],
+        &["maze", "paper", "detour"],
+    );
+}
