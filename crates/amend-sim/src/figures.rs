@@ -399,8 +399,15 @@ fn norms_in(rows: &[&ResultRow]) -> Vec<String> {
     distinct(rows, |r| &r.norm)
 }
 
-/// The y range: all of every middle line, and the bands up to 1.25 (a band above that says
-/// only "some runs got worse", and would squash the lines); what is outside is clipped.
+/// Middle lines are drawn whole up to this normalised cost (three times the straight line's
+/// excess): a norm that diverges past it (passive-aggressive under Euclidean reaches a median
+/// of 72) would otherwise squash every other line to the bottom. The heading says when a line
+/// was clipped.
+const LINE_CAP: f64 = 3.0;
+
+/// The y range: every middle line up to [`LINE_CAP`], and the bands up to 1.25 (a band above
+/// that says only "some runs got worse", and would squash the lines); what is outside is
+/// clipped.
 fn y_range(lines: &[(String, Line)]) -> (f64, f64) {
     let (lo, hi) =
         lines
@@ -408,11 +415,19 @@ fn y_range(lines: &[(String, Line)]) -> (f64, f64) {
             .flat_map(|(_, l)| l.iter())
             .fold((0.0f64, 1.0f64), |(lo, hi), p| {
                 (
-                    lo.min(p.1.max(-0.25)).min(p.2),
-                    hi.max(p.3.min(1.25)).max(p.2),
+                    lo.min(p.1.max(-0.25)).min(p.2.max(-LINE_CAP)),
+                    hi.max(p.3.min(1.25)).max(p.2.min(LINE_CAP)),
                 )
             });
     (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
+}
+
+/// Whether a middle line leaves `range` (it diverged past [`LINE_CAP`]).
+fn lines_clipped(lines: &[(String, Line)], range: (f64, f64)) -> bool {
+    lines
+        .iter()
+        .flat_map(|(_, l)| l.iter())
+        .any(|p| p.2 < range.0 || p.2 > range.1)
 }
 
 /// A row of line samples and names, centred: the one legend of a figure, above its panels, so
@@ -526,8 +541,13 @@ fn grid_figure(
 ) -> Result<Vec<PathBuf>, SimError> {
     let all: Vec<(String, Line)> = panels.iter().flat_map(|p| p.1.clone()).collect();
     let range = y_range(&all);
+    let lines_note = if lines_clipped(&all, range) {
+        format!("; lines beyond {LINE_CAP} clipped")
+    } else {
+        String::new()
+    };
     let title = format!(
-        "{heading} ({})",
+        "{heading} ({}{lines_note})",
         band_note(band, bands_clipped(&all, range))
     );
     let size = ((column_width * nc as u32).max(720), 280 * nr as u32 + 56);
@@ -839,6 +859,23 @@ mod tests {
         let lines = vec![("euclidean".to_string(), line)];
         assert!(!bands_clipped(&lines, (0.0, 1.0)));
         assert!(bands_clipped(&lines, (0.15, 1.0)));
+    }
+
+    /// A diverging line (a median of 72) does not set the range: the others keep the axes,
+    /// and the line is reported clipped.
+    #[test]
+    fn a_diverging_line_is_clipped_not_followed() {
+        let calm: Line = vec![(0.0, 0.0, 1.0, 1.0), (1.0, 0.1, 0.2, 0.4)];
+        let wild: Line = vec![(0.0, 0.0, 1.0, 1.0), (1.0, 50.0, 72.0, 90.0)];
+        let lines = vec![("rbf:3".to_string(), calm), ("euclidean".to_string(), wild)];
+        let range = y_range(&lines);
+        let (lo, hi) = (0.0 - 0.05 * LINE_CAP, LINE_CAP + 0.05 * LINE_CAP);
+        assert!(
+            (range.0 - lo).abs() < 1e-12 && (range.1 - hi).abs() < 1e-12,
+            "{range:?}"
+        );
+        assert!(lines_clipped(&lines, range));
+        assert!(!lines_clipped(&lines[..1], y_range(&lines[..1])));
     }
 
     #[test]
