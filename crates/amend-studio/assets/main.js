@@ -9,12 +9,20 @@
 // while a correction is in progress; the cup is labelled with its waypoint and height, and the
 // dot a click would pick is ringed. A press is a click only if it never came CLICK_PIXELS or
 // more from where it began: anything else is a drag, wherever it is released.
+//
+// A participant's whole session: the consent and demographics first (the protocol's, over the
+// page until given); where they are ("Part 1 of 2 · correction 3 of 5") on one
+// line in the bar; a failed action said in plain words (messages.js) over everything on the
+// page, screens included, until the action succeeds; a banner while the server does not
+// answer (api.js tries again by itself); and a question before "It's right now" when the part
+// has no correction yet.
 
-import { ACCESS_MESSAGE, api, onDenied } from "./api.js";
+import { ACCESS_MESSAGE, api, onConnection, onDenied } from "./api.js";
 import { OrbitCamera, TOP_PITCH, closestOnVertical, intersectPlane } from "./camera.js";
 import { vec3 } from "./math.js";
+import { CONNECTION_LOST, ZERO_CORRECTIONS, plainMessage } from "./messages.js";
 import { dropLines, pathShadow } from "./meshes.js";
-import { beliefBars, button, card, el, likert, startScreen, weightBars } from "./panels.js";
+import { beliefBars, button, card, el, intakeScreen, likert, startScreen, weightBars } from "./panels.js";
 import { Renderer } from "./renderer.js";
 
 const COLORS = {
@@ -53,6 +61,11 @@ const FLOOR_DEPTH = 0.75;
 const canvas = document.getElementById("scene");
 const panel = document.getElementById("panel");
 const statusLine = document.getElementById("status");
+const progressLine = document.getElementById("progress");
+const message = document.getElementById("message");
+const messageText = document.getElementById("message-text");
+const connectionBanner = document.getElementById("connection");
+const confirmBox = document.getElementById("confirm");
 const hint = document.getElementById("hint");
 const toast = document.getElementById("toast");
 const start = document.getElementById("start");
@@ -81,6 +94,13 @@ const amendState = {
   belief: null,
   query: null,
   error: null,
+  errorDetail: null,
+  errorAction: null,
+  connected: true,
+  confirming: null,
+  progress: null,
+  maxCorrections: null,
+  intake: false,
   locked: false,
   frames: 0,
   camera: null,
@@ -125,13 +145,41 @@ function schedule() {
   }
 }
 
-function say(text, isError = false) {
+// A note that goes by itself (not an error: those are showError's).
+function say(text) {
   toast.textContent = text;
-  toast.className = isError ? "error" : "";
   toast.hidden = !text;
-  if (isError) amendState.error = text;
   clearTimeout(say.timer);
-  if (text) say.timer = setTimeout(() => (toast.hidden = true), isError ? 5000 : 2500);
+  if (text) say.timer = setTimeout(() => (toast.hidden = true), 2500);
+}
+
+// Says in plain words that `action` failed (messages.js); stays over everything until an action
+// succeeds or the person closes it.
+function showError(action, error) {
+  showMessage(plainMessage(action, error), action, error.message || String(error));
+}
+
+function showMessage(text, action, detail = null) {
+  messageText.textContent = text;
+  message.hidden = false;
+  amendState.error = text;
+  amendState.errorDetail = detail;
+  amendState.errorAction = action;
+}
+
+function clearError() {
+  message.hidden = true;
+  messageText.textContent = "";
+  amendState.error = null;
+  amendState.errorDetail = null;
+  amendState.errorAction = null;
+}
+
+// The server stopped answering (`connected` false) or answers again.
+function connectionChanged(connected) {
+  amendState.connected = connected;
+  connectionBanner.textContent = connected ? "" : CONNECTION_LOST;
+  connectionBanner.hidden = connected;
 }
 
 function busy(flag) {
@@ -397,6 +445,10 @@ function frame(now) {
     cupLabel.style.top = `${cupScreen[1] - rect.top - 44}px`;
   }
   refreshToolbar();
+  // The legend names what this frame drew, nothing else.
+  const legendShown = { plan: planShown, corrected: Boolean(corrected) && planShown, goal: shadows.includes("goal"), zone: view.scene.boxes.some((b) => b.label === "laptop" && b.radius) };
+  for (const [key, shown] of Object.entries(legendShown)) document.getElementById(`legend-${key}`).hidden = !shown;
+  amendState.legend = Object.keys(legendShown).filter((k) => legendShown[k]);
   amendState.frames += 1;
   amendState.camera = camera.snapshot();
   amendState.dragPlane = dragPlane();
@@ -449,6 +501,7 @@ function setView(next, animate) {
   amendState.mode = view.mode;
   amendState.phase = view.phase;
   amendState.iteration = view.iteration;
+  amendState.maxCorrections = view.max_corrections ?? null;
   amendState.block = { position: view.block.position, label: view.block.label, count: view.block.count };
   amendState.plan = view.plan.waypoints;
   amendState.belief = view.belief ? JSON.parse(JSON.stringify(view.belief)) : null;
@@ -472,15 +525,48 @@ function setView(next, animate) {
   window.history.replaceState(null, "", url);
   renderStatus();
   renderPanel();
+  showIntake();
   schedule();
 }
 
-async function run(action, message) {
+// The consent and demographics over the page while the session waits for them.
+function showIntake() {
+  amendState.intake = Boolean(view.intake);
+  if (!view.intake) {
+    if (start.querySelector("#intake")) start.hidden = true;
+    return;
+  }
+  if (start.querySelector("#intake") && !start.hidden) return;
+  start.replaceChildren(intakeScreen(view.intake, async (answers, missing) => {
+    if (missing.length) {
+      showMessage(`Please answer: ${missing.join("; ")}.`, "intake");
+      return;
+    }
+    await act(() => api.intake(view.token, Boolean(view.intake.consent), answers), "intake");
+  }));
+  start.hidden = false;
+}
+
+// Runs `call`, the participant's `action` (a key of messages.js's FAILED): its answer, or null
+// after saying why it failed. Success clears the last message. An action out of its phase
+// (409) means the page is behind the server, e.g. the action's first attempt arrived before
+// the connection dropped: the page reloads the session, and says so only if that was not it.
+async function run(call, action) {
   busy(true);
   try {
-    return await action();
+    const answer = await call();
+    clearError();
+    return answer;
   } catch (e) {
-    say(`${message}: ${e.message}`, true);
+    if (e.status === 409 && view && action !== "study") {
+      const fresh = await api.load(view.token).catch(() => null);
+      if (fresh) setView(fresh, false);
+      if (fresh && e.retried) {
+        clearError();
+        return null;
+      }
+    }
+    showError(action, e);
     return null;
   } finally {
     busy(false);
@@ -488,7 +574,7 @@ async function run(action, message) {
 }
 
 async function openSession(token) {
-  const next = await run(() => api.load(token), "Could not load the session");
+  const next = await run(() => api.load(token), "load");
   if (next) {
     start.hidden = true;
     setView(next, true);
@@ -496,16 +582,16 @@ async function openSession(token) {
 }
 
 async function showStart() {
-  const sessions = (await run(() => api.sessions(), "Could not list sessions")) || [];
+  const sessions = (await run(() => api.sessions(), "list")) || [];
   if (amendState.locked) return;
   start.replaceChildren(
     startScreen(sessions, {
       explore: async () => {
-        const next = await run(() => api.create("explore"), "Could not start");
+        const next = await run(() => api.create("explore"), "explore");
         if (next) { start.hidden = true; setView(next, true); }
       },
       study: async (label) => {
-        const next = await run(() => api.create("study", label), "Could not start the session");
+        const next = await run(() => api.create("study", label), "study");
         if (next) { start.hidden = true; setView(next, true); }
       },
       resume: openSession,
@@ -533,6 +619,8 @@ function sendDrag(request, clock) {
   api
     .drag(view.token, request)
     .then((answer) => {
+      // A move accepted: a refused one's message has done its work.
+      if (amendState.errorAction === "drag") clearError();
       if (answer.waypoint !== selected || view.phase !== "correct") return;
       preview = { ...answer, clock };
       amendState.preview = { id: answer.preview, waypoint: answer.waypoint, q: answer.q, server_ms: answer.server_ms };
@@ -540,7 +628,10 @@ function sendDrag(request, clock) {
       refreshControls();
       schedule();
     })
-    .catch((e) => say(e.message, true))
+    .catch((e) => {
+      // A refused move leaves the cup where the last accepted one put it.
+      showError("drag", e);
+    })
     .finally(() => {
       inflight = false;
       busy(false);
@@ -760,7 +851,7 @@ async function commit() {
     if (norm.startsWith("adaptive") && ask) request.ask = true;
   }
   const startClock = performance.now();
-  const next = await run(() => api.correct(view.token, request), "The correction failed");
+  const next = await run(() => api.correct(view.token, request), "correct");
   if (next) {
     ratings = {};
     setView(next, true);
@@ -768,9 +859,35 @@ async function commit() {
   }
 }
 
-async function act(call, message) {
-  const next = await run(call, message);
+async function act(call, action) {
+  const next = await run(call, action);
   if (next) setView(next, true);
+}
+
+// "It's right now": with no correction in the part, first asks whether the robot's motion
+// really is right as it is.
+async function stop() {
+  if (view.iteration === 0 && !(await confirmed(ZERO_CORRECTIONS))) return;
+  await act(() => api.stop(view.token), "stop");
+}
+
+// Shows `question` with Yes and No over the page; resolves with the answer.
+function confirmed(question) {
+  document.getElementById("confirm-text").textContent = question;
+  confirmBox.hidden = false;
+  amendState.confirming = question;
+  document.getElementById("confirm-no").focus();
+  return new Promise((resolve) => {
+    const answer = (yes) => () => {
+      confirmBox.hidden = true;
+      amendState.confirming = null;
+      document.getElementById("confirm-yes").onclick = null;
+      document.getElementById("confirm-no").onclick = null;
+      resolve(yes);
+    };
+    document.getElementById("confirm-yes").onclick = answer(true);
+    document.getElementById("confirm-no").onclick = answer(false);
+  });
 }
 
 // ---- the view's toolbar ---------------------------------------------------------------
@@ -812,14 +929,25 @@ function refreshControls() {
   });
 }
 
+// Where a participant is in the session, e.g. "Part 1 of 2 · correction 3 of 5": the
+// correction being made, or, while rating it, the one just made.
+function progressText(v) {
+  const part = `Part ${v.block.position + 1} of ${v.block.count}`;
+  if (v.phase === "done") return `All ${v.block.count} parts done`;
+  if (v.phase === "goal") return `${part} · the goal`;
+  if (v.phase === "statements") return `${part} · questions`;
+  const correction = Math.min(v.iteration + (v.phase === "correct" ? 1 : 0), v.max_corrections);
+  return `${part} · correction ${Math.max(1, correction)} of ${v.max_corrections}`;
+}
+
 function renderStatus() {
   const parts = [];
+  progressLine.hidden = view.mode !== "study";
   if (view.mode === "study") {
     parts.push(`Participant ${view.participant}`);
-    parts.push(`Method ${view.block.label} (part ${view.block.position + 1} of ${view.block.count})`);
-    if (view.phase === "correct" || view.phase === "rate" || view.phase === "ask") {
-      parts.push(`correction ${Math.min(view.iteration + (view.phase === "correct" ? 1 : 0), view.max_corrections)} of ${view.max_corrections}`);
-    }
+    parts.push(`Method ${view.block.label}`);
+    progressLine.textContent = progressText(view);
+    amendState.progress = progressLine.textContent;
   } else {
     parts.push(`Exploring · ${view.scene.name}`);
     parts.push(`${view.iteration} correction${view.iteration === 1 ? "" : "s"}`);
@@ -881,7 +1009,7 @@ function queryCard() {
   const q = view.query;
   const names = ["Purple", "Teal"];
   const options = q.options.map((_, k) =>
-    button(`answer-${k}`, null, () => act(() => api.answer(view.token, k), "Could not save the answer")));
+    button(`answer-${k}`, null, () => act(() => api.answer(view.token, k), "answer")));
   options.forEach((b, k) => {
     b.append(el("i", { class: `swatch option-${k}` }),
       el("span", { text: q.norms ? `${names[k]} (${q.norms[k]})` : names[k] }));
@@ -900,7 +1028,7 @@ function renderPanel() {
       el("p", { text: view.text.goal }),
       el("div", { class: "buttons" },
         button("replay", "Replay", () => { animation = { path: view.goal, start: performance.now() }; amendState.animating = true; schedule(); }),
-        button("begin", "Start teaching", () => act(() => api.begin(view.token), "Could not start"), true))));
+        button("begin", "Start teaching", () => act(() => api.begin(view.token), "begin"), true))));
   } else if (phase === "correct") {
     const title = view.mode === "study" ? `Correction ${view.iteration + 1} of ${view.max_corrections}` : "Correct the robot";
     const body = [];
@@ -909,30 +1037,30 @@ function renderPanel() {
     if (view.norms) body.push(normChooser());
     body.push(el("div", { class: "buttons" },
       button("correct", "Correct", commit, true, !preview || Boolean(animation)),
-      view.mode === "study" ? button("stop", "It's right now", () => act(() => api.stop(view.token), "Could not stop")) : null,
+      view.mode === "study" ? button("stop", "It's right now", stop) : null,
       view.goal ? button("show-goal", showGoal ? "Hide goal" : "Show goal", () => { showGoal = !showGoal; renderPanel(); schedule(); }) : null));
     parts.push(card(title, ...body));
   } else if (phase === "rate") {
     const [first, second] = view.text.ratings;
     const anchors = [view.text.disagree, view.text.agree];
     const submit = button("submit-ratings", "Submit", () =>
-      act(() => api.ratings(view.token, ratings.corrected, ratings.planned), "Could not save the ratings"), true, !(ratings.corrected && ratings.planned));
+      act(() => api.ratings(view.token, ratings.corrected, ratings.planned), "ratings"), true, !(ratings.corrected && ratings.planned));
     const change = (key) => (v) => { ratings[key] = v; submit.disabled = !(ratings.corrected && ratings.planned); };
     parts.push(card("Rate this correction",
       el("p", { class: "note", text: "Orange: the corrected trajectory. Blue: the robot's new plan." }),
       likert("rating-corrected", first, view.scale, anchors, change("corrected")),
       likert("rating-planned", second, view.scale, anchors, change("planned")),
-      el("div", { class: "buttons" }, submit)));
+      el("div", { class: "buttons sticky" }, submit)));
   } else if (phase === "ask") {
     parts.push(queryCard());
   } else if (phase === "statements") {
     statements = new Array(view.text.statements.length).fill(0);
     const anchors = [view.text.disagree, view.text.agree];
     const submit = button("submit-statements", "Continue", () =>
-      act(() => api.statements(view.token, statements), "Could not save the answers"), true, statements.length > 0);
+      act(() => api.statements(view.token, statements), "statements"), true, statements.length > 0);
     const items = view.text.statements.map((s, k) =>
       likert(`statement-${k + 1}`, s, view.scale, anchors, (v) => { statements[k] = v; submit.disabled = statements.some((a) => !a); }));
-    parts.push(card(`Method ${view.block.label}: your impressions`, ...items, el("div", { class: "buttons" }, submit)));
+    parts.push(card(`Method ${view.block.label}: your impressions`, ...items, el("div", { class: "buttons sticky" }, submit)));
   } else if (phase === "done") {
     parts.push(card("Thank you", el("p", { text: "The session is complete. Please tell the experimenter." })));
   }
@@ -965,6 +1093,8 @@ function locked() {
 
 function boot() {
   onDenied(locked);
+  onConnection(connectionChanged);
+  document.getElementById("message-close").addEventListener("click", clearError);
   for (const kind of ["default", "top", "side"]) document.getElementById(`view-${kind}`).addEventListener("click", () => setPreset(kind));
   document.getElementById("plane-table").addEventListener("click", () => setPlane("table"));
   document.getElementById("plane-vertical").addEventListener("click", () => setPlane("vertical"));

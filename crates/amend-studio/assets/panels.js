@@ -116,3 +116,58 @@ export function startScreen(sessions, actions) {
         participant, button("start-study", "Start", null, true))),
     unfinished.length ? el("section", {}, el("h2", { text: "Resume a study session" }), list) : null);
 }
+
+// Before the first part: the consent text and its acknowledgement, then the demographics
+// questions (ids `demo-ID`, a choice's options `demo-ID-k`). `submit(answers)` is called with
+// the answers by question id (unanswered ones left out); Continue is enabled once the
+// acknowledgement is ticked. Returns the screen.
+export function intakeScreen(intake, submit) {
+  const ack = intake.consent
+    ? el("input", { type: "checkbox", id: "consent-ack" })
+    : null;
+  const read = [];
+  const questions = intake.questions.map((q) => {
+    const mark = q.required ? el("span", { class: "required", text: " *", title: "required" }) : null;
+    if (q.kind === "choice") {
+      const options = q.choices.map((c, k) =>
+        el("label", { class: "choice" },
+          el("input", { type: "radio", name: `demo-${q.id}`, id: `demo-${q.id}-${k}`, value: c }),
+          el("span", { text: c })));
+      read.push([q, () => {
+        const chosen = document.querySelector(`input[name="demo-${q.id}"]:checked`);
+        return chosen ? chosen.value : null;
+      }]);
+      return el("fieldset", { class: "question" }, el("legend", {}, q.label, mark), el("div", { class: "choices" }, ...options));
+    }
+    const input = el("input", {
+      id: `demo-${q.id}`, type: q.kind === "number" ? "number" : "text", autocomplete: "off",
+      min: q.min ?? undefined, max: q.max ?? undefined, step: q.kind === "number" ? "any" : undefined,
+      maxlength: q.kind === "text" ? "500" : undefined,
+    });
+    read.push([q, () => {
+      const v = input.value.trim();
+      if (!v) return null;
+      return q.kind === "number" ? Number(v) : v;
+    }]);
+    return el("label", { class: "question", for: `demo-${q.id}` }, el("span", {}, q.label, mark), input);
+  });
+  const go = button("intake-submit", "Continue", () => {
+    const answers = {};
+    for (const [q, value] of read) {
+      const v = value();
+      if (v !== null) answers[q.id] = v;
+    }
+    submit(answers, read.filter(([q, value]) => q.required && value() === null).map(([q]) => q.label));
+  }, true, Boolean(ack));
+  if (ack) ack.addEventListener("change", () => { go.disabled = !ack.checked; });
+  return el("div", { class: "start-card intake", id: "intake" },
+    intake.consent ? el("section", { id: "consent" },
+      el("h2", { text: "Before we start" }),
+      ...intake.consent.split(/\n\s*\n/).map((p) => el("p", { text: p })),
+      el("label", { class: "ack", for: "consent-ack" }, ack, el("span", { text: intake.acknowledge }))) : null,
+    questions.length ? el("section", { id: "demographics" },
+      el("h2", { text: "About you" }),
+      ...questions,
+      el("p", { class: "note", text: "* required" })) : null,
+    el("div", { class: "buttons" }, go));
+}

@@ -8,7 +8,12 @@
 // a click would pick, the translucent arm, shadows, the inset while dragging, the drag-plane
 // toggle and Shift mid-drag, Shift-drag off the cup, the top and side views), runs a study
 // session (goal, a correction, the two ratings), kills the server with SIGKILL, starts it again on the same database and checks
-// that the page resumes the session where it was. Last, a studio that asks for an access code
+// that the page resumes the session where it was. Along the way, a participant's whole session
+// (issue 16, item 2): a start-screen message shown over the screen and cleared when the retry
+// succeeds; the progress line on one line; the question before "It's right now" with no
+// correction (No, then in the second part Yes); a cup dragged out of reach, its plain message
+// and the message cleared when the cup comes back; the server killed mid-drag, the connection
+// banner, the server back on the same port, the banner gone and the drag through. Last, a studio that asks for an access code
 // (--token, as beyond loopback): the page refused without the printed link, let in with it
 // (the cookie carries the code to the page's files and calls), and the page's message when the
 // code is lost. It writes what the page drew and measured to the JSON file
@@ -57,12 +62,12 @@ function check(condition, message) {
 // ?token=... when the server asks for an access code) once it has printed them. `token` is
 // given through AMEND_STUDIO_TOKEN; without it the variable is unset, whatever the caller's
 // environment says.
-function startServer(db = DB, token = null, extra = []) {
+function startServer(db = DB, token = null, extra = [], port = 0) {
   return new Promise((resolve, reject) => {
     const env = { ...process.env };
     delete env.AMEND_STUDIO_TOKEN;
     if (token) env.AMEND_STUDIO_TOKEN = token;
-    const child = spawn(BIN, ["studio", "--port", "0", "--db", db, ...extra], { stdio: ["ignore", "pipe", "pipe"], env });
+    const child = spawn(BIN, ["studio", "--port", String(port), "--db", db, ...extra], { stdio: ["ignore", "pipe", "pipe"], env });
     let out = "";
     let err = "";
     const timer = setTimeout(() => reject(new Error(`the server printed no URL in ${TIMEOUT} ms:\n${out}\n${err}`)), TIMEOUT);
@@ -190,6 +195,75 @@ const insetCoverage = (page) =>
     }
     return drawn / (w * h);
   });
+
+// Whether the element `selector` is what a person sees at its centre: nothing covers it.
+const onTop = (page, selector) =>
+  page.$eval(selector, (node) => {
+    const r = node.getBoundingClientRect();
+    const hit = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2);
+    return r.width > 0 && hit !== null && node.contains(hit);
+  });
+
+// How many lines the text of `selector` takes.
+const lines = (page, selector) =>
+  page.$eval(selector, (node) => {
+    const range = document.createRange();
+    range.selectNodeContents(node);
+    return new Set([...range.getClientRects()].map((r) => Math.round(r.top))).size;
+  });
+
+// The progress line the page should show: "Part 1 of 2 · correction 3 of 5".
+const progress = (s, rest) => `Part ${s.block.position + 1} of ${s.block.count} · ${rest}`;
+
+// The sizes every control must fit in (issue 16, item 5), and the one the test runs at.
+const LAYOUTS = [{ width: 1280, height: 720 }, { width: 1920, height: 1080 }];
+const RUN_SIZE = { width: 1280, height: 800 };
+
+// At each of LAYOUTS: every button shown (the page's and the panel's, the screens' and the
+// dialogs') lies within the window, none wraps the progress line, and the toast and hint
+// cover neither the legend nor the help line. Back at RUN_SIZE after. `where` names the screen.
+async function layoutFits(page, where) {
+  const sizes = [];
+  for (const size of LAYOUTS) {
+    await page.setViewportSize(size);
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    const found = await page.evaluate(() => {
+      const shown = (e) => e.offsetParent !== null || getComputedStyle(e).position === "fixed";
+      const outside = [];
+      let count = 0;
+      for (const b of document.querySelectorAll("button")) {
+        if (!shown(b) || b.closest("[hidden]")) continue;
+        count += 1;
+        const r = b.getBoundingClientRect();
+        if (r.left < 0 || r.top < 0 || r.right > window.innerWidth || r.bottom > window.innerHeight) outside.push(`${b.id || b.textContent} at [${r.left}, ${r.top}, ${r.right}, ${r.bottom}]`);
+      }
+      const overlap = (a, b) => {
+        const x = a.getBoundingClientRect(), y = b.getBoundingClientRect();
+        return x.width > 0 && y.width > 0 && x.left < y.right && y.left < x.right && x.top < y.bottom && y.top < x.bottom;
+      };
+      const covered = [];
+      for (const [over, under] of [["toast", "legend"], ["hint", "help"], ["toast", "help"], ["hint", "legend"]]) {
+        const a = document.getElementById(over), b = document.getElementById(under);
+        if (!a.hidden && a.textContent && !b.hidden && overlap(a, b)) covered.push(`${over} over ${under}`);
+      }
+      const progress = document.getElementById("progress");
+      const range = document.createRange();
+      range.selectNodeContents(progress);
+      const progressLines = new Set([...range.getClientRects()].map((r) => Math.round(r.top))).size;
+      return { count, outside, covered, progressLines: progress.hidden ? 0 : progressLines };
+    });
+    check(found.outside.length === 0, `${where} at ${size.width} x ${size.height}: buttons outside the window: ${found.outside.join("; ")}`);
+    check(found.covered.length === 0, `${where} at ${size.width} x ${size.height}: ${found.covered.join("; ")}`);
+    check(found.progressLines <= 1, `${where} at ${size.width} x ${size.height}: the progress wraps`);
+    sizes.push(found.count);
+  }
+  await page.setViewportSize(RUN_SIZE);
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  check(sizes.every((n) => n > 0), `${where}: buttons were checked (${sizes})`);
+  log(`layout: ${where} fits at 1280 x 720 and 1920 x 1080 (${sizes[0]} buttons)`);
+}
+
+const messageShown = (page) => page.$eval("#message", (m) => !m.hidden);
 
 const pressed = (page, id) => page.$eval(id, (b) => b.getAttribute("aria-pressed") === "true");
 const distance = (a, b) => Math.hypot(...a.map((v, k) => v - b[k]));
@@ -508,9 +582,43 @@ async function main() {
     // ---- study ------------------------------------------------------------------------
     await page.goto(server.url);
     await waitFor(page, () => window.amendState.ready && document.getElementById("participant"), undefined, "the start screen");
+    await layoutFits(page, "the start screen");
+    // No label: the message in plain words, over the start screen; cleared when the retry starts.
+    await page.click("#start-study");
+    await waitFor(page, () => window.amendState.error !== null, undefined, "the start screen's message");
+    const missing = await page.textContent("#message-text");
+    check(missing === "Please type the participant's label first, e.g. P07.", `the message for a missing label: ${missing}`);
+    check(await onTop(page, "#message"), "the message is over the start screen");
+    check(!(await page.isVisible("#toast")), "no toast besides the message");
+    await shot(page, "studio-message.png");
     await page.fill("#participant", "E2E01");
     await page.click("#start-study");
     await idle(page, "goal");
+    check(!(await messageShown(page)), "the message is cleared once the session started");
+    // The consent and demographics before anything else: Continue only once the
+    // acknowledgement is ticked; a required question left out is said over the screen.
+    await waitFor(page, () => window.amendState.intake && !document.getElementById("start").hidden, undefined, "the consent screen");
+    check(await page.$eval("#intake-submit", (b) => b.disabled), "Continue waits for the acknowledgement");
+    check(await onTop(page, "#consent-ack"), "the acknowledgement is over the page");
+    await shot(page, "studio-consent.png");
+    await layoutFits(page, "the consent screen");
+    await page.check("#consent-ack");
+    await page.fill("#demo-age", "34");
+    await page.click("#intake-submit");
+    await waitFor(page, () => window.amendState.error !== null, undefined, "the message for a required question");
+    const unanswered = await page.textContent("#message-text");
+    check(unanswered === "Please answer: How often have you used or programmed a robot?.", `the message: ${unanswered}`);
+    check(await onTop(page, "#message"), "the message is over the consent screen");
+    await page.check("#demo-robots-0");
+    await page.click("#intake-submit");
+    await waitFor(page, () => !window.amendState.intake && !window.amendState.busy, undefined, "the consent and answers saved");
+    await idle(page, "goal");
+    check(await page.$eval("#start", (s) => s.hidden) && !(await messageShown(page)), "the screen and the message gone");
+    const goalState = await state(page);
+    check(goalState.error === null && goalState.progress === progress(goalState, "the goal"), `the progress at the goal: ${goalState.progress}`);
+    await idle(page, "goal");
+    check(JSON.stringify(goalState.legend) === JSON.stringify(["goal", "zone"]), `the legend at the goal names what is drawn: ${goalState.legend}`);
+    await layoutFits(page, "the goal");
     const goalText = await page.textContent("#panel");
     await shot(page, "studio-study-goal.png");
     await page.click("#begin");
@@ -519,17 +627,92 @@ async function main() {
     const shownText = await page.evaluate(() => document.body.innerText);
     check(!/euclid|velocit|rbf|norm/i.test(shownText), `a participant sees no norm names: ${shownText}`);
     check(!(await page.$('input[name="norm"]')), "a participant cannot choose the norm");
+    const firstProgress = progress(studyStart, `correction 1 of ${studyStart.maxCorrections}`);
+    check(studyStart.progress === firstProgress && (await page.textContent("#progress")) === firstProgress, `the progress: ${studyStart.progress}`);
+    check((await lines(page, "#progress")) === 1 && (await lines(page, "#waypoint-output")) === 1, "the progress and the waypoint's number each on one line");
+    check(await onTop(page, "#progress"), "the progress is visible");
+    check(JSON.stringify(studyStart.legend) === JSON.stringify(["plan", "zone"]), `the legend while correcting, before a drag: ${studyStart.legend}`);
+    await layoutFits(page, "correcting");
+    // "It's right now" with no correction asks first; No goes back, and nothing is stopped.
+    await page.click("#stop");
+    await waitFor(page, () => window.amendState.confirming !== null, undefined, "the question before stopping");
+    const question = await page.textContent("#confirm-text");
+    check(question === "You have not corrected the robot yet. Is its motion right as it is?", `the question: ${question}`);
+    check((await onTop(page, "#confirm-yes")) && (await onTop(page, "#confirm-no")), "Yes and No over the page");
+    await shot(page, "studio-confirm.png");
+    await layoutFits(page, "the question before stopping");
+    await page.click("#confirm-no");
+    await idle(page, "correct");
+    check(!(await page.isVisible("#confirm")), "the question is gone");
+    // Out of reach: the cup dragged far away along the table, the message in plain words; back
+    // within reach, the next accepted move clears it. Nothing refused is stored.
+    const refused = [];
+    {
+      const s = await state(page);
+      const [x0, y0] = s.drawn.cupScreen;
+      await page.mouse.move(x0, y0);
+      await page.mouse.down();
+      for (let k = 1; k <= 14 && refused.length === 0; k++) {
+        await page.mouse.move(x0, y0 - 25 * k);
+        await waitFor(page, () => !window.amendState.busy, undefined, `far move ${k} answered`);
+        const now = await state(page);
+        if (now.error) refused.push(now.dragTarget);
+      }
+      check(refused.length === 1, "a move out of the arm's reach was refused");
+      const far = await state(page);
+      check(far.error === "The robot cannot reach that far. Move the cup a little closer.", `the message out of reach: ${far.error}`);
+      check(/out of reach|cannot bring the cup/.test(far.errorDetail), `the server's own words kept for the experimenter: ${far.errorDetail}`);
+      check(!/\[|IK|Failed to fetch/.test(await page.textContent("#message-text")), "no vectors or jargon in the message");
+      check(await onTop(page, "#message"), "the message is visible");
+      await shot(page, "studio-out-of-reach.png");
+      const accepted = far.latencies.drag.length;
+      await page.mouse.move(x0, y0 - 10);
+      await waitFor(page, (n) => window.amendState.latencies.drag.length > n && !window.amendState.busy, accepted, "the move back within reach drawn");
+      await page.mouse.up();
+      check((await state(page)).error === null && !(await messageShown(page)), "the message is cleared by the accepted move");
+    }
     await dragCup(page, 16, [2, 3]);
     const studyPreview = await drawnPreview(page);
     await page.click("#correct");
     await idle(page, "rate");
     await shot(page, "studio-study-rate.png");
+    await layoutFits(page, "the ratings");
     await page.check("#rating-corrected-6");
     await page.check("#rating-planned-3");
     await page.click("#submit-ratings");
     await idle(page, "correct");
     const rated = await state(page);
     check(rated.iteration === 1, "the study counted one correction");
+    check(rated.progress === progress(rated, `correction 2 of ${rated.maxCorrections}`), `the progress after one correction: ${rated.progress}`);
+
+    // ---- the connection lost mid-drag, and back -------------------------------------------
+    const port = Number(new URL(server.url).port);
+    await kill(server);
+    log("server killed (SIGKILL) before a drag");
+    let lostTarget;
+    {
+      const s = await state(page);
+      const [x0, y0] = s.drawn.cupScreen;
+      await page.mouse.move(x0, y0);
+      await page.mouse.down();
+      await page.mouse.move(x0 + 6, y0 + 4);
+      await page.mouse.move(x0 + 12, y0 + 8);
+      await page.mouse.up();
+      await waitFor(page, () => !window.amendState.connected, undefined, "the connection banner");
+      lostTarget = (await state(page)).dragTarget;
+    }
+    const banner = await page.textContent("#connection");
+    check(banner === "Connection lost, trying again...", `the banner: ${banner}`);
+    check(await onTop(page, "#connection"), "the banner is visible");
+    check(!/Failed to fetch/.test(await page.evaluate(() => document.body.innerText)), "no 'Failed to fetch' on the page");
+    await shot(page, "studio-connection.png");
+    const before = (await state(page)).latencies.drag.length;
+    server = await startServer(DB, null, [], port);
+    log(`server back on port ${port}`);
+    await waitFor(page, (n) => window.amendState.connected && window.amendState.latencies.drag.length > n && !window.amendState.busy, before, "the banner gone and the drag through");
+    const back = await state(page);
+    check(!(await page.isVisible("#connection")) && back.error === null, "no banner and no message once the server answers");
+    check(JSON.stringify(back.dragTarget) === JSON.stringify(lostTarget), "the drag sent is the one made while the server was away");
 
     // ---- kill the server mid-session, start it again, resume ------------------------------
     await kill(server);
@@ -550,12 +733,24 @@ async function main() {
     const answers = Array.from({ length: statementCount }, (_, k) => 1 + ((k * 3) % 7));
     for (let k = 0; k < statementCount; k++) await page.check(`#statement-${k + 1}-${answers[k]}`);
     await shot(page, "studio-study-statements.png");
+    await layoutFits(page, "the statements");
     await page.click("#submit-statements");
     await idle(page, "goal");
     const next = await state(page);
     check(next.block.position === 1, "the next part begins with its goal");
     check(next.block.label !== studyStart.block.label, "the parts have different labels");
-    check(consoleErrors.length === 0, `no errors in the page's console: ${consoleErrors.join("; ")}`);
+    check(next.progress === progress(next, "the goal"), `the second part's progress: ${next.progress}`);
+    // The second part: "It's right now" at once, and Yes.
+    await page.click("#begin");
+    await idle(page, "correct");
+    await page.click("#stop");
+    await waitFor(page, () => window.amendState.confirming !== null, undefined, "the question before stopping");
+    await page.click("#confirm-yes");
+    await idle(page, "statements");
+    // The console's errors, but the refusals and the lost connection the test caused itself.
+    const expected = /Failed to load resource: (the server responded with a status of (400|422)|net::ERR_CONNECTION_REFUSED)/;
+    const unexpected = consoleErrors.filter((e) => !expected.test(e));
+    check(unexpected.length === 0, `no errors in the page's console: ${unexpected.join("; ")}`);
 
     // ---- a studio that asks for its access code ------------------------------------------
     const code = "e2e-access-code-0123456789abcdef";
@@ -603,6 +798,9 @@ async function main() {
       ratings: [6, 3],
       statements: answers,
       resumed: { iteration: resumed.iteration, block: resumed.block.position, phase: resumed.phase },
+      refused,
+      lost_target: lostTarget,
+      intake: { age: 34, robots: "never" },
     };
     result.webgl = webgl;
     result.db = DB;

@@ -7,7 +7,7 @@ use axum::response::{IntoResponse, Response};
 use crate::error::StudioError;
 
 /// Name, content type, content.
-const ASSETS: [(&str, &str, &str); 13] = [
+const ASSETS: [(&str, &str, &str); 14] = [
     (
         "index.html",
         "text/html; charset=utf-8",
@@ -52,6 +52,11 @@ const ASSETS: [(&str, &str, &str); 13] = [
         "panels.js",
         "text/javascript; charset=utf-8",
         include_str!("../assets/panels.js"),
+    ),
+    (
+        "messages.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/messages.js"),
     ),
     // The experimenter's view (`/experimenter`): its page, scripts and styles. Their code
     // holds no data; the API they call answers loopback only.

@@ -24,6 +24,12 @@
 //! | `statement_1` .. `statement_6` | empty | the statements after the norm (1..scale) |
 //! | `corrections` | empty | corrections given under the norm |
 //! | `stopped_early` | empty | 1 if "It's right now" ended them, else 0 |
+//! | `consented` | empty | 1 if the participant acknowledged the protocol's consent text (per participant) |
+//! | `demographic:ID` | empty | the answer to demographics question ID (per participant: a number, or the text or choice given) |
+//!
+//! The per-participant rows (`consented`, `demographic:ID`) leave `position`, `label`, `norm`
+//! and `iteration` empty; a participant who gave no intake (a session of a protocol that asks
+//! none, or from before schema version 4) has none of them.
 //!
 //! Only study sessions are exported; exploration sessions are not part of the study. The
 //! durations and drags are derived from the rows' times ([`crate::study_data::effort`]).
@@ -129,6 +135,31 @@ pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<us
             }
             emit(None, "corrections", b.waypoints.len().to_string()).map_err(fail)?;
             emit(None, "stopped_early", u8::from(b.stopped_early).to_string()).map_err(fail)?;
+        }
+        if let Some(intake) = &p.intake {
+            let mut emit = |measure: &str, value: &str| {
+                rows += 1;
+                writer.write_record([
+                    p.participant.as_str(),
+                    p.session.as_str(),
+                    p.protocol.as_str(),
+                    p.scene.as_str(),
+                    p.instruction.as_str(),
+                    &p.cell.map(|c| c.to_string()).unwrap_or_default(),
+                    "",
+                    "",
+                    "",
+                    "",
+                    measure,
+                    value,
+                ])
+            };
+            if intake.consented {
+                emit("consented", "1").map_err(fail)?;
+            }
+            for (id, answer) in &intake.answers {
+                emit(&format!("demographic:{id}"), answer).map_err(fail)?;
+            }
         }
     }
     writer.flush().map_err(|source| StudioError::Io {

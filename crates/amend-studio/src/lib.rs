@@ -34,6 +34,7 @@ mod checkpoint;
 mod error;
 pub mod export;
 mod extract;
+pub mod intake;
 pub mod protocol;
 pub mod routes;
 pub mod session;

@@ -13,6 +13,7 @@ use amend_core::{Interpretation, Interpreter, LearnerSpec, Norm, default_candida
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, StudioError};
+use crate::intake::{self, Consent, Question};
 
 /// The paper's design, compiled in: `amend studio` uses it unless given `--protocol`.
 pub const PAPER_PROTOCOL: &str = include_str!("../protocols/paper.toml");
@@ -144,6 +145,8 @@ struct ProtocolFile {
     beta: BTreeMap<String, f64>,
     explore: Explore,
     text: Texts,
+    consent: Consent,
+    demographics: Vec<Question>,
 }
 
 impl Default for ProtocolFile {
@@ -166,6 +169,8 @@ impl Default for ProtocolFile {
                 .collect(),
             explore: Explore::default(),
             text: Texts::default(),
+            consent: Consent::default(),
+            demographics: intake::default_demographics(),
         }
     }
 }
@@ -271,6 +276,11 @@ pub struct Protocol {
     pub explore_norms: Vec<NamedNorm>,
     /// What participants read.
     pub text: Texts,
+    /// The consent text the participant acknowledges before anything else (an empty text
+    /// asks for none).
+    pub consent: Consent,
+    /// The demographics questions asked after the consent, before the first part.
+    pub demographics: Vec<Question>,
     /// The TOML this was read from, kept with every session.
     pub source: String,
 }
@@ -433,6 +443,7 @@ impl Protocol {
                 return Err(fail(format!("text.reverse names statement {item} twice")));
             }
         }
+        intake::check_protocol(&raw.consent, &raw.demographics).map_err(fail)?;
         Ok(Protocol {
             name: raw.name,
             waypoints: raw.waypoints,
@@ -447,6 +458,8 @@ impl Protocol {
             learner: raw.learner,
             explore_norms,
             text: raw.text,
+            consent: raw.consent,
+            demographics: raw.demographics,
             source: text.to_string(),
         })
     }
@@ -544,6 +557,22 @@ mod tests {
             "names 'velocity' twice",
         );
         refused("norms = [\"jerk\"]", "beta has no \"jerk\" entry");
+        refused(
+            "[[demographics]]\nid = \"x\"\nlabel = \"X\"\nkind = \"choice\"",
+            "demographics[0] ('x').choices has 0 options, expected at least 2",
+        );
+        refused(
+            "[[demographics]]\nid = \"x\"\nlabel = \"X\"\nkind = \"date\"",
+            "unknown variant `date`",
+        );
+        refused(
+            "[[demographics]]\nid = \"a b\"\nlabel = \"X\"\nkind = \"text\"",
+            "demographics[0].id is 'a b'",
+        );
+        refused(
+            "[consent]\ntext = \"Agree?\"\nacknowledge = \"\"",
+            "consent.acknowledge is empty",
+        );
         refused("beta = { euclidean = -1.0 }", "beta.\"euclidean\" is -1");
         refused(
             "instructions = [\"nowhere\"]",

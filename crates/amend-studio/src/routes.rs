@@ -24,6 +24,7 @@ use crate::app::{App, blocking};
 use crate::assets;
 use crate::error::{Result, StudioError};
 use crate::extract::{BODY_LIMIT, JsonBody, Token};
+use crate::intake::IntakeRequest;
 use crate::session::{
     AnswerRequest, CorrectRequest, CreateRequest, DragAnswer, DragRequest, RatingsRequest, Session,
     SessionView, StatementsRequest, TimingRequest,
@@ -40,6 +41,7 @@ pub fn router(app: Arc<App>, access: impl Into<Access>) -> Router {
         .route("/api/info", get(info))
         .route("/api/sessions", get(list).post(create))
         .route("/api/sessions/{token}", get(show))
+        .route("/api/sessions/{token}/intake", post(intake))
         .route("/api/sessions/{token}/begin", post(begin))
         .route("/api/sessions/{token}/drag", post(drag))
         .route("/api/sessions/{token}/correct", post(correct))
@@ -152,6 +154,17 @@ async fn act(
     })
     .await?;
     Ok(Json(view))
+}
+
+async fn intake(
+    State(app): State<Arc<App>>,
+    Token(token): Token,
+    JsonBody(request): JsonBody<IntakeRequest>,
+) -> Result<Json<SessionView>> {
+    act(&app, &token, move |s, store| {
+        s.give_intake(&request, store).map(|_| None)
+    })
+    .await
 }
 
 async fn begin(State(app): State<Arc<App>>, Token(token): Token) -> Result<Json<SessionView>> {

@@ -21,10 +21,12 @@ use crate::error::{Result, StudioError};
 use crate::world::PlanScore;
 
 mod experimenter;
+mod intake;
 pub use experimenter::{Event, LatestDrag, Note, NoteKind, Progress, StudySession, Voided};
+pub use intake::StoredIntake;
 
 /// The schema version this build writes (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = 3;
+pub const SCHEMA_VERSION: i64 = 4;
 
 /// The migrations from version 1: `(version, SQL)`, each taking the schema from the version
 /// before to this one.
@@ -39,7 +41,11 @@ pub const SCHEMA_VERSION: i64 = 3;
 /// changing or deleting one), the voids and restorations among them. The case-insensitive
 /// index on participant labels ([`CASE_INSENSITIVE_LABELS`]) is added by the migration beside
 /// it, when no two labels already differ only in case.
-pub const MIGRATIONS: [(i64, &str); 2] = [
+///
+/// Version 4, a participant's whole session: the consent acknowledged and the demographics
+/// answered before the first part (`intake`, one row per session: the consent text as shown,
+/// NULL if the protocol asked none, and the answers as a JSON object by question id).
+pub const MIGRATIONS: [(i64, &str); 3] = [
     (
         2,
         r#"
@@ -85,6 +91,17 @@ CREATE TRIGGER notes_are_not_changed BEFORE UPDATE ON notes
     BEGIN SELECT RAISE(ABORT, 'notes are append-only: add a new note instead'); END;
 CREATE TRIGGER notes_are_not_deleted BEFORE DELETE ON notes
     BEGIN SELECT RAISE(ABORT, 'notes are append-only: they are never deleted'); END;
+"#,
+    ),
+    (
+        4,
+        r#"
+CREATE TABLE intake (
+    session_id INTEGER PRIMARY KEY REFERENCES sessions (id),
+    consent    TEXT,
+    answers    TEXT NOT NULL,
+    created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
 "#,
     ),
 ];

@@ -88,6 +88,44 @@ pub struct ParticipantData {
     pub reverse: Vec<usize>,
     /// The blocks in presentation order.
     pub blocks: Vec<BlockData>,
+    /// The consent and demographics given before the first part, if any were.
+    pub intake: Option<Intake>,
+}
+
+/// A participant's consent and demographics answers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Intake {
+    /// Whether a consent text was acknowledged (false when the protocol asked none).
+    pub consented: bool,
+    /// The answers by question id, in id order: numbers as written, choices and text as
+    /// given.
+    pub answers: Vec<(String, String)>,
+}
+
+/// Session `id`'s intake from the database (`intake`, schema version 4).
+fn load_intake(conn: &Connection, id: i64, token: &str) -> Result<Option<Intake>> {
+    let rows = query(
+        conn,
+        "SELECT consent IS NOT NULL, answers FROM intake WHERE session_id = ?1",
+        id,
+        |r| Ok((r.get::<_, bool>(0)?, r.get::<_, String>(1)?)),
+    )?;
+    let Some((consented, answers)) = rows.into_iter().next() else {
+        return Ok(None);
+    };
+    let answers: BTreeMap<String, serde_json::Value> =
+        from_json(&answers, &format!("intake.answers of session {token}"))?;
+    let answers = answers
+        .into_iter()
+        .map(|(id, v)| {
+            let text = match v {
+                serde_json::Value::String(s) => s,
+                other => other.to_string(),
+            };
+            (id, text)
+        })
+        .collect();
+    Ok(Some(Intake { consented, answers }))
 }
 
 impl ParticipantData {
@@ -299,6 +337,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
             let b = block_at(&mut blocks, k)?;
             blocks[b].statements.push(rating);
         }
+        let intake = load_intake(conn, id, &token)?;
         out.push(ParticipantData {
             participant,
             session: token,
@@ -310,6 +349,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
             scale,
             reverse,
             blocks,
+            intake,
         });
     }
     Ok(out)

@@ -842,12 +842,13 @@ fn version_2_schema() -> Vec<String> {
     schema_of(&conn)
 }
 
-/// Takes the studio's database back to version 2 (what version 3 added, removed), checked
-/// against the version-2 schema built from scratch.
+/// Takes the studio's database back to version 2 (what versions 4 and 3 added, removed),
+/// checked against the version-2 schema built from scratch.
 fn back_to_version_2(dir: &TempDir) {
     let conn = database(dir);
     conn.execute_batch(
-        "DROP TABLE notes;
+        "DROP TABLE intake;
+         DROP TABLE notes;
          DROP INDEX sessions_participant_nocase;
          ALTER TABLE sessions DROP COLUMN voided_at;
          ALTER TABLE sessions DROP COLUMN void_reason;
@@ -902,7 +903,7 @@ async fn a_version_2_database_is_migrated() {
         .query_row("PRAGMA user_version", [], |r| r.get(0))
         .unwrap();
     assert_eq!(version, SCHEMA_VERSION);
-    assert_eq!(SCHEMA_VERSION, 3);
+    assert_eq!(SCHEMA_VERSION, 4);
     assert!(has_index(&dir, "sessions_participant_nocase"));
     assert!(
         has_index(&dir, "sessions_participant"),

@@ -839,6 +839,7 @@ async fn only_the_embedded_page_is_served() {
         "renderer.js",
         "camera.js",
         "panels.js",
+        "messages.js",
         "meshes.js",
         "api.js",
         "math.js",
@@ -1441,10 +1442,11 @@ async fn a_version_1_database_is_migrated() {
             Some(json!({"waypoint": 4, "q": q, "norm": "velocity"})),
         )
         .await;
-    // Back to version 1: what versions 3 and 2 added, removed.
+    // Back to version 1: what versions 4, 3 and 2 added, removed.
     let conn = database(&studio);
     conn.execute_batch(
-        "DROP TABLE notes;
+        "DROP TABLE intake;
+         DROP TABLE notes;
          DROP INDEX sessions_participant_nocase;
          ALTER TABLE sessions DROP COLUMN voided_at;
          ALTER TABLE sessions DROP COLUMN void_reason;

@@ -156,6 +156,24 @@ fn every_body_of_the_studio_api() {
             r#"{"kind": "commit", "ms": 250}"#,
         ],
     );
+    // The consent and demographics, asked once per session: each seed accepted by a session
+    // of its own, then the mutations on the study session's (before it begins).
+    const INTAKES: &[&str] = &[
+        r#"{"consent": true, "answers": {"age": 34, "robots": "never"}}"#,
+        r#"{"consent": true, "answers": {"age": 18.5, "gender": "prefer not to say", "robots": "a few times"}}"#,
+    ];
+    for (k, seed) in INTAKES.iter().enumerate() {
+        let own = create_session(
+            port,
+            &json!({"mode": "study", "participant": format!("I{k}")}),
+        );
+        let (status, text) = request_raw(port, "POST", &at(&own, "intake"), seed).unwrap();
+        assert!(
+            status < 300,
+            "the seed {seed} is refused ({status}): {text}"
+        );
+    }
+    fuzz(&studio, &db, &at(&study, "intake"), INTAKES);
     // The study session's steps, in and out of their phase.
     fuzz(&studio, &db, &at(&study, "begin"), &["{}", ""]);
     fuzz(&studio, &db, &at(&study, "drag"), DRAGS);

@@ -402,6 +402,72 @@ fn the_studio_in_a_real_browser() {
     assert_eq!(reason.as_deref(), Some("right-now"));
     assert_eq!(study["resumed"]["phase"], "correct");
     assert_eq!(study["resumed"]["iteration"], 1);
+    // A participant's whole session: the cup the arm could not reach was refused and stored
+    // nowhere; the drag made while the server was down arrived once it was back; "It's right
+    // now" with no correction, answered No, stopped nothing (part 1 stopped after its
+    // correction), answered Yes in part 2, stopped it with none.
+    let cups: Vec<Vec<f64>> = db
+        .prepare("SELECT cup FROM previews WHERE session_id = ?1 AND cup IS NOT NULL")
+        .unwrap()
+        .query_map([session], |r| r.get::<_, String>(0))
+        .unwrap()
+        .map(|c| serde_json::from_str(&c.unwrap()).unwrap())
+        .collect();
+    let (consent, answers): (Option<String>, String) = db
+        .query_row(
+            "SELECT consent, answers FROM intake WHERE session_id = ?1",
+            [session],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    assert_eq!(
+        consent.as_deref(),
+        Some(amend_studio::Protocol::paper().consent.text.as_str()),
+        "the consent acknowledged is the protocol's"
+    );
+    assert_eq!(
+        serde_json::from_str::<Value>(&answers).unwrap(),
+        study["intake"],
+        "the demographics as answered on the page"
+    );
+    let refused: Vec<Vec<f64>> = serde_json::from_value(study["refused"].clone()).unwrap();
+    assert_eq!(refused.len(), 1, "one move out of reach");
+    assert!(
+        !cups.contains(&refused[0]),
+        "the refused target {:?} was stored",
+        refused[0]
+    );
+    let lost: Vec<f64> = serde_json::from_value(study["lost_target"].clone()).unwrap();
+    assert!(
+        cups.contains(&lost),
+        "the drag made while the server was down, {lost:?}, is stored"
+    );
+    let stopped_after_correction: bool = db
+        .query_row(
+            "SELECT b.stopped_at > c.created_at FROM blocks b JOIN corrections c
+             ON c.session_id = b.session_id AND c.block = b.position
+             WHERE b.session_id = ?1 AND b.position = 0 AND c.iteration = 0",
+            [session],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert!(
+        stopped_after_correction,
+        "No, go back stopped nothing: part 1 stopped after its correction"
+    );
+    let (second_reason, second_corrections): (Option<String>, i64) = db
+        .query_row(
+            "SELECT stop_reason, (SELECT COUNT(*) FROM corrections WHERE session_id = ?1 AND block = 1)
+             FROM blocks WHERE session_id = ?1 AND position = 1",
+            [session],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    assert_eq!(
+        (second_reason.as_deref(), second_corrections),
+        (Some("right-now"), 0),
+        "Yes stopped part 2 with no correction"
+    );
     // The page posted its measurements.
     let timings: i64 = db
         .query_row("SELECT COUNT(*) FROM timings", [], |r| r.get(0))

@@ -768,6 +768,7 @@ mod tests {
                 scale: 7,
                 reverse: Vec::new(),
                 blocks: vec![b],
+                intake: None,
             }
         };
         let (e, v, r) = ("euclidean", "velocity", "rbf:3");
@@ -840,6 +841,7 @@ mod tests {
                 block("euclidean", &[1.0, e], &[(3, 3)], true),
                 block("velocity", &[1.0, v], &[(5, 5)], finished),
             ],
+            intake: None,
         };
         let people = vec![
             person("P1", "wide", 0.8, 0.4, true),

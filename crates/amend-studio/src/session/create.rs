@@ -235,6 +235,7 @@ impl Session {
             learner,
             corrected: None,
             query: None,
+            intake_given: false,
         })
     }
 }

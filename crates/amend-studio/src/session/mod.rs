@@ -18,6 +18,7 @@
 
 mod actions;
 mod create;
+mod intake;
 mod view;
 
 use std::sync::{Arc, Mutex};
@@ -296,6 +297,8 @@ pub struct Session {
     corrected: Option<Trajectory>,
     /// The query about the last correction, until it is answered.
     query: Option<StoredQuery>,
+    /// Whether the consent and demographics are in the database.
+    intake_given: bool,
 }
 
 /// Runs `f` on the store, whatever a panicking holder left behind (every write is a
@@ -415,6 +418,7 @@ impl Session {
                 latest.weights
             )));
         }
+        let intake_given = with_store(store, |s| Ok(s.intake(id)?.is_some()))?;
         Ok(Session {
             id,
             token: stored.token,
@@ -436,6 +440,7 @@ impl Session {
                 None
             },
             query: pending,
+            intake_given,
         })
     }
 

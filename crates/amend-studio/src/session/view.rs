@@ -124,6 +124,8 @@ pub struct SessionView {
     pub score: Option<PlanScore>,
     /// Milliseconds spent planning, when this answers a correction.
     pub plan_ms: Option<f64>,
+    /// The consent and demographics to give before the first part, while they are pending.
+    pub intake: Option<crate::intake::IntakeView>,
 }
 
 impl Session {
@@ -219,6 +221,7 @@ impl Session {
                 None
             },
             plan_ms: None,
+            intake: self.pending_intake(),
         })
     }
 }
