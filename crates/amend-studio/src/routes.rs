@@ -61,11 +61,30 @@ pub fn router(app: Arc<App>, access: impl Into<Access>) -> Router {
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .with_state(app);
     let guard = Arc::new(Guard::new(access.into()));
-    api.layer(middleware::from_fn(move |request: Request, next: Next| {
-        let guard = Arc::clone(&guard);
-        async move { access::check(&guard, request, next).await }
-    }))
-    .layer(CatchPanicLayer::custom(panic_response))
+    api.layer(middleware::from_fn(read_whole_body))
+        .layer(middleware::from_fn(move |request: Request, next: Next| {
+            let guard = Arc::clone(&guard);
+            async move { access::check(&guard, request, next).await }
+        }))
+        .layer(CatchPanicLayer::custom(panic_response))
+}
+
+/// Reads each admitted request's body to its end (up to [`BODY_LIMIT`]) before any route or
+/// extractor answers it. A route that takes no body (`begin`, `stop`), or a refusal before the
+/// body is parsed (a bad token, an unknown route), would otherwise answer with the body still
+/// unread; closing a connection with unread bytes makes the kernel reset it, and the reset can
+/// reach the client before the answer: a failed request in a browser (found by the long
+/// fuzzing campaign, docs/RELIABILITY.md). It runs after the access check, which refuses
+/// without reading what an unknown client sends; a body over the limit is refused unread.
+async fn read_whole_body(request: Request, next: Next) -> Response {
+    let (parts, body) = request.into_parts();
+    match axum::body::to_bytes(body, BODY_LIMIT).await {
+        Ok(bytes) => {
+            next.run(Request::from_parts(parts, axum::body::Body::from(bytes)))
+                .await
+        }
+        Err(_) => StudioError::TooLarge { limit: BODY_LIMIT }.into_response(),
+    }
 }
 
 fn panic_response(_: Box<dyn Any + Send + 'static>) -> Response {
