@@ -22,7 +22,7 @@ pub use builtin_scenes::{BUILTIN_SCENES, STUDY_SCENE_NAMES, builtin_scene};
 pub use capsule::Capsule;
 pub use collision::{CollisionModel, Contact, Contacts};
 pub use error::{Result, RobotError};
-pub use features::{Feature, FeatureSet, FeatureWorkspace, TipSamples};
+pub use features::{Feature, FeatureSet, FeatureWorkspace, Integration, TipSamples};
 pub use geometry::AxisBox;
 pub use ik::{IkSettings, IkSolution, IkTarget};
 pub use joint::{Joint, JointKind, Limits};

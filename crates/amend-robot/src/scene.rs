@@ -69,6 +69,9 @@ pub struct FeatureSettings {
     pub proximity_sigma: f64,
     /// The cup's axis in the tip frame (unit); upright means it points along world +z.
     pub cup_axis: Vector3<f64>,
+    /// What the path features integrate over: time (the default, the paper's) or the tip's
+    /// path length.
+    pub integration: crate::features::Integration,
 }
 
 impl Default for FeatureSettings {
@@ -77,6 +80,7 @@ impl Default for FeatureSettings {
             substeps: 1,
             proximity_sigma: 0.1,
             cup_axis: -Vector3::y(),
+            integration: crate::features::Integration::Time,
         }
     }
 }

@@ -177,6 +177,7 @@ impl Scene {
                 substeps: features.substeps.unwrap_or(defaults.substeps),
                 proximity_sigma: features.proximity_sigma.unwrap_or(defaults.proximity_sigma),
                 cup_axis: features.cup_axis.map_or(defaults.cup_axis, Vector3::from),
+                integration: defaults.integration,
             };
             scene = scene.with_feature_settings(settings).map_err(named)?;
         }

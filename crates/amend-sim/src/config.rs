@@ -53,12 +53,36 @@ pub struct ExperimentConfig {
     /// line's tip path, weights of both signs) or `detour` (every object centred within 2 cm of
     /// that path and every weight positive, so that avoiding them means leaving the path).
     pub family: Family,
+    /// What the path features integrate over: `time` (the default, the paper's: the tip at
+    /// evenly timed waypoints, so hurrying past an object lowers its cost) or `path-length`
+    /// (the tip's path, so only leaving the path does).
+    pub integration: FeatureIntegration,
     /// How beta is tuned per norm.
     pub tuning: TuningConfig,
     /// The planner.
     pub planner: PlannerConfig,
     /// The user-study analogue in the two study scenes.
     pub study: StudyConfig,
+}
+
+/// What the path features integrate over (amend_robot::Integration, named for configs).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FeatureIntegration {
+    /// Time.
+    #[default]
+    Time,
+    /// The tip's path length.
+    PathLength,
+}
+
+impl From<FeatureIntegration> for amend_robot::Integration {
+    fn from(i: FeatureIntegration) -> Self {
+        match i {
+            FeatureIntegration::Time => amend_robot::Integration::Time,
+            FeatureIntegration::PathLength => amend_robot::Integration::PathLength,
+        }
+    }
 }
 
 /// The family of random environments.
@@ -180,6 +204,7 @@ impl Default for ExperimentConfig {
             noise: 0.0,
             weight_magnitude: [0.5, 2.0],
             family: Family::Paper,
+            integration: FeatureIntegration::Time,
             tuning: TuningConfig::default(),
             planner: PlannerConfig::default(),
             study: StudyConfig::default(),

@@ -30,6 +30,7 @@ pub struct RobotWorld {
     learner_restarts: usize,
     weight_magnitude: [f64; 2],
     family: Family,
+    integration: amend_robot::Integration,
     seed: u64,
 }
 
@@ -56,6 +57,7 @@ impl RobotWorld {
             learner_restarts: config.planner.learner_restarts,
             weight_magnitude: config.weight_magnitude,
             family: config.family,
+            integration: config.integration.into(),
             seed: config.seed,
         })
     }
@@ -143,7 +145,17 @@ impl RobotWorld {
         &self.settings
     }
 
+    /// `scene` with the configured feature integration.
+    fn integrated(&self, scene: Scene) -> Result<Scene, SimError> {
+        let settings = amend_robot::FeatureSettings {
+            integration: self.integration,
+            ..scene.feature_settings().clone()
+        };
+        Ok(scene.with_feature_settings(settings)?)
+    }
+
     fn task(&self, scene: Scene, learned: &[&str]) -> Result<SceneTask, SimError> {
+        let scene = self.integrated(scene)?;
         Ok(SceneTask::new(
             Arc::clone(&self.robot),
             scene,
@@ -184,7 +196,7 @@ impl World for RobotWorld {
         STUDY_SCENE_NAMES
             .iter()
             .map(|name| {
-                let scene = Scene::builtin(name, &self.robot)?;
+                let scene = self.integrated(Scene::builtin(name, &self.robot)?)?;
                 let posed = SceneTask::from_preferences(
                     Arc::clone(&self.robot),
                     scene,

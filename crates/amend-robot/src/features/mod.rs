@@ -20,7 +20,7 @@ pub use efficiency::Efficiency;
 pub use keep_away::{KeepAway, KeepAwayFrom};
 pub use over_table::OverTable;
 pub use proximity::Proximity;
-pub use samples::TipSamples;
+pub use samples::{Integration, TipSamples};
 pub use table::TableHeight;
 
 use amend_core::Trajectory;
@@ -66,6 +66,7 @@ pub struct FeatureSet {
     robot: Arc<Robot>,
     features: Vec<Box<dyn Feature>>,
     substeps: usize,
+    integration: Integration,
 }
 
 impl std::fmt::Debug for FeatureSet {
@@ -102,6 +103,7 @@ impl FeatureSet {
             robot,
             features,
             substeps,
+            integration: Integration::Time,
         })
     }
 
@@ -156,6 +158,7 @@ impl FeatureSet {
             robot,
             features,
             substeps: settings.substeps,
+            integration: settings.integration,
         }
     }
 
@@ -204,7 +207,7 @@ impl FeatureSet {
     /// A workspace for evaluations.
     pub fn workspace(&self) -> FeatureWorkspace {
         FeatureWorkspace {
-            tips: TipSamples::new(&self.robot, self.substeps),
+            tips: TipSamples::new(&self.robot, self.substeps, self.integration),
         }
     }
 

@@ -5,11 +5,25 @@
 //! s_k = k / ((n - 1) m) in [0, 1]; sample k lies on segment t = min(k / m, n - 2) at
 //! alpha = k / m - t, at the configuration q(s_k) = (1 - alpha) q_t + alpha q_{t+1}. Features
 //! integrate over s with the trapezoid rule, weights h = 1 / ((n - 1) m) (h / 2 at the ends), so
-//! that a value approximates an integral over the path and does not depend on n.
+//! that a value approximates an integral over the path and does not depend on n. With
+//! [`Integration::PathLength`] they integrate over the tip's path length instead.
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::robot::Robot;
+
+/// What the path features integrate over.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Integration {
+    /// Time, the trajectory's parameter (evenly timed waypoints): the paper's features. Moving
+    /// faster past an object lowers its cost without leaving the path.
+    #[default]
+    Time,
+    /// The tip's path length, divided by the straight distance from the start's tip to the
+    /// goal's (a constant of the task, so values stay near the time integral's): re-timing
+    /// along the same path changes nothing, only the path does.
+    PathLength,
+}
 
 /// Tip samples of one trajectory; a reusable buffer.
 #[derive(Debug, Clone)]
@@ -24,12 +38,15 @@ pub struct TipSamples {
     /// (every feature reads them; dividing per feature and sample was measurable).
     segments: Vec<(usize, f64)>,
     with_jacobians: bool,
+    /// Integrate over the tip's path length instead of time.
+    by_length: bool,
     q: Vec<f64>,
 }
 
 impl TipSamples {
-    pub(crate) fn new(robot: &Robot, substeps: usize) -> Self {
+    pub(crate) fn new(robot: &Robot, substeps: usize, integration: Integration) -> Self {
         TipSamples {
+            by_length: integration == Integration::PathLength,
             n: 0,
             dof: robot.dof(),
             substeps,
@@ -154,6 +171,9 @@ impl TipSamples {
         grad: Option<&mut [f64]>,
         f: impl Fn(&Vector3<f64>, &Matrix3<f64>) -> (f64, Vector3<f64>, Vector3<f64>),
     ) -> f64 {
+        if self.by_length {
+            return self.integrate_by_length::<ANGULAR>(grad, f);
+        }
         let dof = self.dof;
         let mut grad = grad;
         if let Some(g) = grad.as_deref_mut() {
@@ -181,19 +201,165 @@ impl TipSamples {
                 }
                 w * d
             });
-            let (lo, hi) = g[t * dof..(t + 2) * dof].split_at_mut(dof);
-            // At a waypoint (alpha 0, or 1 at the last) the other end's share is zero.
-            if alpha == 0.0 {
-                lo.iter_mut().zip(per_joint).for_each(|(g, d)| *g += d);
-            } else if alpha == 1.0 {
-                hi.iter_mut().zip(per_joint).for_each(|(g, d)| *g += d);
-            } else {
-                for ((lo, hi), d) in lo.iter_mut().zip(hi.iter_mut()).zip(per_joint) {
-                    *lo += (1.0 - alpha) * d;
-                    *hi += alpha * d;
-                }
-            }
+            spread(&mut g[t * dof..(t + 2) * dof], dof, alpha, per_joint);
         }
         total
+    }
+
+    /// [`TipSamples::integrate`] over the path length: the trapezoid rule on the tip's
+    /// polyline, sum over segments of |p_{k+1} - p_k| (f_k + f_{k+1}) / 2, divided by the
+    /// chord |p_last - p_0| (fixed: start and goal do not move). Its gradient has, besides
+    /// each sample's own term weighted by its share of the length, the change of the lengths:
+    /// d|p_{k+1} - p_k| / dp_{k+1} = u_k, the segment's unit vector.
+    fn integrate_by_length<const ANGULAR: bool>(
+        &self,
+        grad: Option<&mut [f64]>,
+        f: impl Fn(&Vector3<f64>, &Matrix3<f64>) -> (f64, Vector3<f64>, Vector3<f64>),
+    ) -> f64 {
+        let (dof, count) = (self.dof, self.len());
+        let terms: Vec<(f64, Vector3<f64>, Vector3<f64>)> = (0..count)
+            .map(|k| f(&self.positions[k], &self.rotations[k]))
+            .collect();
+        let chord = (self.positions[count - 1] - self.positions[0]).norm();
+        // A path that ends where it starts has no chord to divide by: take the length as is.
+        let scale = if chord > 1e-9 { 1.0 / chord } else { 1.0 };
+        let segments: Vec<(f64, Vector3<f64>)> = (0..count - 1)
+            .map(|k| {
+                let d = self.positions[k + 1] - self.positions[k];
+                let length = d.norm();
+                let unit = if length > 0.0 {
+                    d / length
+                } else {
+                    Vector3::zeros()
+                };
+                (length, unit)
+            })
+            .collect();
+        let total = scale
+            * segments
+                .iter()
+                .enumerate()
+                .map(|(k, (length, _))| length * 0.5 * (terms[k].0 + terms[k + 1].0))
+                .sum::<f64>();
+        let Some(g) = grad else {
+            return total;
+        };
+        g.fill(0.0);
+        // The chord moves with the start and the goal: d(total)/dp_0 = total e / chord and
+        // d(total)/dp_last = -total e / chord, e its unit vector (zero when not divided by).
+        let along_chord = if chord > 1e-9 {
+            (self.positions[count - 1] - self.positions[0]) * (total / (chord * chord))
+        } else {
+            Vector3::zeros()
+        };
+        for k in 0..count {
+            let (value, dp, da) = terms[k];
+            let before = k.checked_sub(1).map(|s| (segments[s], terms[s].0));
+            let after = segments.get(k).map(|&seg| (seg, terms[k + 1].0));
+            let share = 0.5
+                * scale
+                * (before.map_or(0.0, |((l, _), _)| l) + after.map_or(0.0, |((l, _), _)| l));
+            let mut position = dp * share;
+            if let Some(((_, unit), other)) = before {
+                position += unit * (0.5 * scale * (other + value));
+            }
+            if let Some(((_, unit), other)) = after {
+                position -= unit * (0.5 * scale * (value + other));
+            }
+            if k == 0 {
+                position += along_chord;
+            }
+            if k + 1 == count {
+                position -= along_chord;
+            }
+            let angular = da * share;
+            if position == Vector3::zeros() && (!ANGULAR || angular == Vector3::zeros()) {
+                continue;
+            }
+            let (t, alpha) = self.segments[k];
+            let jac = &self.jacobians[k * 6 * dof..(k + 1) * 6 * dof];
+            let per_joint = jac.chunks_exact(6).map(|col| {
+                let mut d = col[0] * position.x + col[1] * position.y + col[2] * position.z;
+                if ANGULAR {
+                    d += col[3] * angular.x + col[4] * angular.y + col[5] * angular.z;
+                }
+                d
+            });
+            spread(&mut g[t * dof..(t + 2) * dof], dof, alpha, per_joint);
+        }
+        total
+    }
+}
+
+/// Adds a sample's gradient `per_joint` (dof values) to the two waypoints of its segment,
+/// `ends` (2 dof values), in the shares 1 - alpha and alpha.
+#[inline]
+fn spread(ends: &mut [f64], dof: usize, alpha: f64, per_joint: impl Iterator<Item = f64>) {
+    let (lo, hi) = ends.split_at_mut(dof);
+    // At a waypoint (alpha 0, or 1 at the last) the other end's share is zero.
+    if alpha == 0.0 {
+        lo.iter_mut().zip(per_joint).for_each(|(g, d)| *g += d);
+    } else if alpha == 1.0 {
+        hi.iter_mut().zip(per_joint).for_each(|(g, d)| *g += d);
+    } else {
+        for ((lo, hi), d) in lo.iter_mut().zip(hi.iter_mut()).zip(per_joint) {
+            *lo += (1.0 - alpha) * d;
+            *hi += alpha * d;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Samples of a straight tip path along x from 0 to 1 at the parameters `at` (sorted, from 0
+    /// to 1), one segment per pair, as if each were a waypoint.
+    fn along_x(at: &[f64], integration: Integration) -> TipSamples {
+        let n = at.len();
+        TipSamples {
+            n,
+            dof: 1,
+            substeps: 1,
+            positions: at.iter().map(|&x| Vector3::new(x, 0.0, 0.0)).collect(),
+            rotations: vec![Matrix3::identity(); n],
+            jacobians: Vec::new(),
+            segments: (0..n)
+                .map(|k| (k.min(n - 2), if k == n - 1 { 1.0 } else { 0.0 }))
+                .collect(),
+            with_jacobians: false,
+            by_length: integration == Integration::PathLength,
+            q: vec![0.0],
+        }
+    }
+
+    /// Re-timing moves the samples along the same path: the length integral of f = x (exact
+    /// under the trapezoid rule for a linear f) stays 1/2, the time integral does not.
+    #[test]
+    fn re_timing_changes_the_time_integral_not_the_length_integral() {
+        let even = [0.0, 0.25, 0.5, 0.75, 1.0];
+        let hurried = [0.0, 0.05, 0.1, 0.4, 1.0];
+        let f = |p: &Vector3<f64>, _: &Matrix3<f64>| (p.x, Vector3::x(), Vector3::zeros());
+        let length = |at: &[f64]| along_x(at, Integration::PathLength).integrate::<false>(None, f);
+        let time = |at: &[f64]| along_x(at, Integration::Time).integrate::<false>(None, f);
+        assert!((length(&even) - 0.5).abs() < 1e-15);
+        assert!((length(&hurried) - 0.5).abs() < 1e-15);
+        assert!((time(&even) - 0.5).abs() < 1e-15);
+        // Trapezoid weights 1/8, 1/4, 1/4, 1/4, 1/8 on 0, 0.05, 0.1, 0.4, 1: 0.2625.
+        assert!(
+            (time(&hurried) - 0.2625).abs() < 1e-15,
+            "{}",
+            time(&hurried)
+        );
+    }
+
+    /// A detour costs more path: f = 1 integrates to the path's length over the chord.
+    #[test]
+    fn the_length_integral_of_one_is_the_length_over_the_chord() {
+        let mut samples = along_x(&[0.0, 0.5, 1.0], Integration::PathLength);
+        samples.positions[1] = Vector3::new(0.5, 0.5, 0.0);
+        let one = |_: &Vector3<f64>, _: &Matrix3<f64>| (1.0, Vector3::zeros(), Vector3::zeros());
+        let value = samples.integrate::<false>(None, one);
+        assert!((value - 2.0 * 0.5f64.hypot(0.5)).abs() < 1e-15, "{value}");
     }
 }

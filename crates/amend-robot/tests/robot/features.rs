@@ -8,7 +8,7 @@
 use std::sync::Arc;
 
 use amend_core::Trajectory;
-use amend_robot::{FeatureSet, FeatureSettings, Robot, Scene};
+use amend_robot::{FeatureSet, FeatureSettings, Integration, Robot, Scene};
 use proptest::prelude::*;
 
 use crate::scenes::scene_path;
@@ -19,10 +19,19 @@ fn prior_art() -> (Arc<Robot>, Scene, FeatureSet) {
 
 /// The prior-art scene (every feature) sampled with `substeps` samples per segment.
 fn prior_art_with(substeps: usize) -> (Arc<Robot>, Scene, FeatureSet) {
+    prior_art_integrated(substeps, Integration::Time)
+}
+
+/// The same, integrating over time or over the tip's path length.
+fn prior_art_integrated(
+    substeps: usize,
+    integration: Integration,
+) -> (Arc<Robot>, Scene, FeatureSet) {
     let robot = Arc::new(Robot::jaco2());
     let scene = Scene::from_file(scene_path("prior_art.toml"), &robot).unwrap();
     let settings = FeatureSettings {
         substeps,
+        integration,
         ..scene.feature_settings().clone()
     };
     let scene = scene.with_feature_settings(settings).unwrap();
@@ -59,9 +68,11 @@ proptest! {
     fn every_gradient_matches_central_differences(
         n in 3usize..7,
         substeps in prop::sample::select(vec![1usize, 3]),
+        by_length in any::<bool>(),
         noise in prop::collection::vec(-0.4f64..0.4, 7 * 7),
     ) {
-        let (robot, scene, features) = prior_art_with(substeps);
+        let integration = if by_length { Integration::PathLength } else { Integration::Time };
+        let (robot, scene, features) = prior_art_integrated(substeps, integration);
         let dof = robot.dof();
         let line = Trajectory::straight_line(scene.start(), scene.goal(), n).unwrap();
         let mut xi = line.as_flat().to_vec();
