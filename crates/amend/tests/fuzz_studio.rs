@@ -4,7 +4,10 @@
 //! with a message, and a refused request leaves the database exactly as it was.
 //!
 //! CI runs 256 cases per endpoint; `PROPTEST_CASES=N` runs N, `FUZZ_SECONDS=S` runs each
-//! endpoint for S seconds (tests/common/mutation.rs).
+//! endpoint for S seconds (tests/common/mutation.rs). `FUZZ_ONLY=6,7,8` fuzzes only those
+//! targets (numbered 1.. in the order they run, printed with each): the others are sent their
+//! seeds once, so that the sessions reach the same states as in a full run, and a long
+//! campaign can be split over processes or resumed where it stopped.
 
 use std::time::{Duration, Instant};
 
@@ -66,9 +69,33 @@ fn fuzz_valid(
     fuzz(studio, db, path, seeds);
 }
 
+/// The targets run so far, to number them for `FUZZ_ONLY`.
+static TARGETS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Whether target `number` is to be fuzzed: every one unless `FUZZ_ONLY` lists others.
+fn selected(number: usize) -> bool {
+    match std::env::var("FUZZ_ONLY") {
+        Err(_) => true,
+        Ok(list) => list.split(',').any(|n| {
+            n.trim().parse::<usize>().unwrap_or_else(|_| {
+                panic!("FUZZ_ONLY is {list:?}, expected target numbers such as 6,7,8")
+            }) == number
+        }),
+    }
+}
+
 /// Runs mutated bodies through `path`: the properties above.
 fn fuzz(studio: &RunningStudio, db: &std::path::Path, path: &str, seeds: &'static [&'static str]) {
     let port = studio.port;
+    let number = TARGETS.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+    if !selected(number) {
+        for seed in seeds {
+            request_raw(port, "POST", path, seed).expect("the studio answers a seed");
+        }
+        eprintln!("target {number} {path}: not fuzzed (FUZZ_ONLY), its seeds sent once");
+        return;
+    }
+    eprintln!("target {number} {path}");
     let answered = std::cell::RefCell::new([0usize; 2]);
     run(path, seeds, |body| {
         let before = snapshot(db);
