@@ -5,6 +5,8 @@
 //! version-2 database (with and without labels that already clash), and the door: only a
 //! loopback peer gets in, whatever access code it holds.
 
+mod common;
+
 use std::net::{IpAddr, SocketAddr, UdpSocket};
 
 use amend_studio::assignment;
@@ -196,27 +198,7 @@ fn database(dir: &TempDir) -> rusqlite::Connection {
 
 /// Every row of every table, as text.
 fn dump(dir: &TempDir) -> Vec<String> {
-    let conn = database(dir);
-    let tables: Vec<String> = conn
-        .prepare("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")
-        .unwrap()
-        .query_map([], |r| r.get(0))
-        .unwrap()
-        .map(Result::unwrap)
-        .collect();
-    let mut out = Vec::new();
-    for table in tables {
-        let mut statement = conn.prepare(&format!("SELECT * FROM \"{table}\"")).unwrap();
-        let columns = statement.column_count();
-        let mut rows = statement.query([]).unwrap();
-        while let Some(row) = rows.next().unwrap() {
-            let cells: Vec<String> = (0..columns)
-                .map(|c| format!("{:?}", row.get::<_, rusqlite::types::Value>(c).unwrap()))
-                .collect();
-            out.push(format!("{table}|{}", cells.join("|")));
-        }
-    }
-    out
+    common::table_rows(&database(dir), &[])
 }
 
 /// The cell of each session and whether it is voided, read straight from the database.

@@ -1,6 +1,8 @@
 //! The studio's HTTP API against its router: a study session from start to end, resuming after
 //! a restart, balanced assignment, and every kind of bad request answered with 4xx and a message.
 
+mod common;
+
 use std::sync::Arc;
 
 use amend_core::{Correction, Goal, Norm, Trajectory, extrapolate};
@@ -927,27 +929,7 @@ fn database(studio: &Studio) -> rusqlite::Connection {
 
 /// Every row of every table, as text: what a refused request must leave as it was.
 fn dump(studio: &Studio) -> Vec<String> {
-    let conn = database(studio);
-    let tables: Vec<String> = conn
-        .prepare("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")
-        .unwrap()
-        .query_map([], |r| r.get(0))
-        .unwrap()
-        .map(Result::unwrap)
-        .collect();
-    let mut rows = Vec::new();
-    for table in tables {
-        let mut statement = conn.prepare(&format!("SELECT * FROM {table}")).unwrap();
-        let columns = statement.column_count();
-        let mut query = statement.query([]).unwrap();
-        while let Some(row) = query.next().unwrap() {
-            let values: Vec<String> = (0..columns)
-                .map(|k| format!("{:?}", row.get_ref(k).unwrap()))
-                .collect();
-            rows.push(format!("{table}: {}", values.join(", ")));
-        }
-    }
-    rows
+    common::table_rows(&database(studio), &[])
 }
 
 fn parse<T: serde::de::DeserializeOwned>(text: &str) -> T {

@@ -3,6 +3,8 @@
 //! after), kept across a restart and exported; and a version-3 database migrated to version 4
 //! with its rows unchanged.
 
+mod common;
+
 use std::net::SocketAddr;
 
 use amend_studio::store::{CASE_INSENSITIVE_LABELS, MIGRATIONS, SCHEMA, SCHEMA_VERSION};
@@ -293,26 +295,7 @@ fn schema(conn: &rusqlite::Connection) -> Vec<(String, String, Option<String>)> 
 
 /// Every row of every table but `intake`, as text.
 fn rows(conn: &rusqlite::Connection) -> Vec<String> {
-    let tables: Vec<String> = conn
-        .prepare("SELECT name FROM sqlite_master WHERE type = 'table' AND name != 'intake' ORDER BY name")
-        .unwrap()
-        .query_map([], |r| r.get(0))
-        .unwrap()
-        .map(Result::unwrap)
-        .collect();
-    let mut out = Vec::new();
-    for table in tables {
-        let mut statement = conn.prepare(&format!("SELECT * FROM \"{table}\"")).unwrap();
-        let columns = statement.column_count();
-        let mut result = statement.query([]).unwrap();
-        while let Some(row) = result.next().unwrap() {
-            let cells: Vec<String> = (0..columns)
-                .map(|c| format!("{:?}", row.get::<_, rusqlite::types::Value>(c).unwrap()))
-                .collect();
-            out.push(format!("{table}|{}", cells.join("|")));
-        }
-    }
-    out
+    common::table_rows(conn, &["intake"])
 }
 
 #[tokio::test]
