@@ -58,6 +58,7 @@ const MATRICES: &[&str] = &[
 
 const NAMES: &[&str] = &[
     "rbf:3",
+    "rbf:15%",
     "velocity",
     "adaptive:euclidean,velocity,rbf:2.5",
     "kalman:0.01",
