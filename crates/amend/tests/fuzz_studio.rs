@@ -9,18 +9,14 @@
 //! seeds once, so that the sessions reach the same states as in a full run, and a long
 //! campaign can be split over processes or resumed where it stopped.
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use proptest::test_runner::TestCaseError;
 use serde_json::{Value, json};
 
 mod common;
 use common::http::{RunningStudio, create_session, request_raw};
-use common::mutation::run;
-
-/// No input may take longer than this to answer (the slowest valid one, a correction with
-/// a replan, takes milliseconds).
-const HANG: Duration = Duration::from_secs(10);
+use common::mutation::{HANG, run};
 
 /// Every table's rows, as text: equal before and after a refused request.
 fn snapshot(db: &std::path::Path) -> String {

@@ -98,14 +98,69 @@ pub fn case(seeds: &'static [&'static str]) -> impl Strategy<Value = String> {
         .prop_map(move |(s, ms)| mutate(seeds[s], &ms))
 }
 
+/// No input may take longer than this (a hang detector, not a timing: the slowest valid input
+/// of any target takes milliseconds).
+pub const HANG: Duration = Duration::from_secs(10);
+
+/// Watches the input being tested: one that runs past [`HANG`] fails its case when it returns,
+/// and one that never returns (a real hang) is reported, with the input, and the test process
+/// ends, a watchdog thread seeing it still running at three times the bound.
+struct Watchdog {
+    current: std::sync::Arc<std::sync::Mutex<Option<(Instant, String)>>>,
+}
+
+impl Watchdog {
+    fn start(name: &str) -> Self {
+        let current: std::sync::Arc<std::sync::Mutex<Option<(Instant, String)>>> =
+            Default::default();
+        let watched = std::sync::Arc::downgrade(&current);
+        let name = name.to_string();
+        std::thread::spawn(move || {
+            while let Some(current) = watched.upgrade() {
+                if let Some((since, input)) = current.lock().unwrap().as_ref()
+                    && since.elapsed() > 3 * HANG
+                {
+                    eprintln!("{name}: an input hung for {:?}: {input:?}", since.elapsed());
+                    std::process::exit(101);
+                }
+                drop(current);
+                std::thread::sleep(Duration::from_millis(500));
+            }
+        });
+        Watchdog { current }
+    }
+
+    /// Runs `test` on `input`, and fails the case if it took longer than [`HANG`].
+    fn time(
+        &self,
+        input: String,
+        test: &impl Fn(String) -> Result<(), TestCaseError>,
+    ) -> Result<(), TestCaseError> {
+        *self.current.lock().unwrap() = Some((Instant::now(), input.clone()));
+        let started = Instant::now();
+        let result = test(input);
+        *self.current.lock().unwrap() = None;
+        if started.elapsed() > HANG {
+            return Err(TestCaseError::fail(format!(
+                "{:?} for one input (the bound is {HANG:?})",
+                started.elapsed()
+            )));
+        }
+        result
+    }
+}
+
 /// Runs `test` on mutated copies of `seeds`: 256 cases (CI), `PROPTEST_CASES` cases, or, with
 /// `FUZZ_SECONDS=S`, batches of fresh cases until S seconds have passed (a long campaign; the
-/// count is printed). Panics with the (shrunk) failing input.
+/// count is printed). Every input is bounded in time ([`HANG`]). Panics with the (shrunk)
+/// failing input.
 pub fn run(
     name: &str,
     seeds: &'static [&'static str],
     test: impl Fn(String) -> Result<(), TestCaseError>,
 ) {
+    let watchdog = Watchdog::start(name);
+    let test = |input: String| watchdog.time(input, &test);
     let seconds: Option<f64> = std::env::var("FUZZ_SECONDS").ok().map(|s| {
         s.parse()
             .unwrap_or_else(|_| panic!("FUZZ_SECONDS is {s:?}, expected seconds"))
