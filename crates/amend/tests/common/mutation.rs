@@ -183,7 +183,7 @@ pub fn run(
         let size = if seconds.is_some() { 1000 } else { cases };
         let mut runner =
             TestRunner::new_with_rng(config(size), TestRng::from_seed(RngAlgorithm::ChaCha, &key));
-        if let Err(e) = runner.run(&case(seeds), &test) {
+        if let Err(e) = runner.run(&case(seeds), test) {
             panic!("{name}: {e}");
         }
         inputs += u64::from(size);
