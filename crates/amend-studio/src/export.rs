@@ -65,23 +65,29 @@ pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<us
     writer.write_record(COLUMNS).map_err(fail)?;
     let mut rows = 0;
     for p in participants {
+        // The participant's six columns, the same on every one of their rows.
+        let cell = p.cell.map(|c| c.to_string()).unwrap_or_default();
+        let who = [
+            p.participant.as_str(),
+            p.session.as_str(),
+            p.protocol.as_str(),
+            p.scene.as_str(),
+            p.instruction.as_str(),
+            cell.as_str(),
+        ];
         for b in &p.blocks {
             let mut emit = |iteration: Option<usize>, measure: &str, value: String| {
                 rows += 1;
-                writer.write_record([
-                    p.participant.as_str(),
-                    p.session.as_str(),
-                    p.protocol.as_str(),
-                    p.scene.as_str(),
-                    p.instruction.as_str(),
-                    &p.cell.map(|c| c.to_string()).unwrap_or_default(),
-                    &b.position.to_string(),
+                let position = b.position.to_string();
+                let iteration = iteration.map(|i| i.to_string()).unwrap_or_default();
+                writer.write_record(who.iter().copied().chain([
+                    position.as_str(),
                     b.label.as_str(),
                     b.norm.as_str(),
-                    &iteration.map(|i| i.to_string()).unwrap_or_default(),
+                    iteration.as_str(),
                     measure,
-                    &value,
-                ])
+                    value.as_str(),
+                ]))
             };
             for (i, cost) in b.costs.iter().enumerate() {
                 for (measure, value) in [
@@ -139,20 +145,7 @@ pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<us
         if let Some(intake) = &p.intake {
             let mut emit = |measure: &str, value: &str| {
                 rows += 1;
-                writer.write_record([
-                    p.participant.as_str(),
-                    p.session.as_str(),
-                    p.protocol.as_str(),
-                    p.scene.as_str(),
-                    p.instruction.as_str(),
-                    &p.cell.map(|c| c.to_string()).unwrap_or_default(),
-                    "",
-                    "",
-                    "",
-                    "",
-                    measure,
-                    value,
-                ])
+                writer.write_record(who.iter().copied().chain(["", "", "", "", measure, value]))
             };
             if intake.consented {
                 emit("consented", "1").map_err(fail)?;
