@@ -280,36 +280,53 @@ async function refreshLive() {
   liveTimer = setTimeout(refreshLive, LIVE_EVERY_MS);
 }
 
-// Runs `action` (a call answering the session's live view), then redraws.
+// Runs `action` (a call answering the session's live view), then redraws. While it runs the
+// panel's buttons are disabled, so a second click waits visibly instead of being dropped; the
+// overview is refreshed afterwards without holding them.
 async function act(action) {
   if (state.busy) return false;
-  state.busy = true;
+  setBusy(true);
+  let ok = false;
   try {
     state.live = await action();
     state.liveAt = new Date().toISOString();
     showError(null);
     renderLive();
-    state.overview = await api.overview();
-    renderOverview();
-    return true;
+    ok = true;
   } catch (e) {
     showError(e);
-    return false;
   } finally {
-    state.busy = false;
+    setBusy(false);
   }
+  if (ok) api.overview().then((o) => { state.overview = o; renderOverview(); }, showError);
+  return ok;
+}
+
+function setBusy(busy) {
+  state.busy = busy;
+  for (const id of ["void", "restore", "add-note"]) {
+    const button = document.getElementById(id);
+    if (button) button.disabled = busy;
+  }
+}
+
+// Empties a text box after its text was sent, unless the experimenter has typed on meanwhile.
+function clearIfUnchanged(box, sent) {
+  if (box.isConnected && box.value === sent) box.value = "";
 }
 
 async function setVoided(voiding) {
   const box = document.getElementById(voiding ? "void-reason" : "restore-reason");
   const token = state.selected;
-  if (await act(() => (voiding ? api.void(token, box.value) : api.restore(token, box.value)))) box.value = "";
+  const reason = box.value;
+  if (await act(() => (voiding ? api.void(token, reason) : api.restore(token, reason)))) clearIfUnchanged(box, reason);
 }
 
 async function addNote() {
   const box = document.getElementById("note-text");
   const token = state.selected;
-  if (await act(() => api.note(token, box.value))) box.value = "";
+  const text = box.value;
+  if (await act(() => api.note(token, text))) clearIfUnchanged(box, text);
 }
 
 refreshOverview();

@@ -195,11 +195,17 @@ async function main() {
 
     // Two notes.
     result.notes = ["Participant E1 was the experimenter's colleague", "Room was noisy during part 1"];
-    for (const note of result.notes) {
-      await page.fill("#note-text", note);
-      await page.click("#add-note");
-      await waitFor(page, (n) => [...document.querySelectorAll("#notes li")].some((li) => li.textContent.includes(n)), note, `the note "${note}"`);
-    }
+    // The second is typed while the first is still being sent: what is typed on is kept, and
+    // the button waits (disabled) rather than dropping the click.
+    const shown = (n) => [...document.querySelectorAll("#notes li")].some((li) => li.textContent.includes(n));
+    await page.fill("#note-text", result.notes[0]);
+    await page.click("#add-note");
+    await page.fill("#note-text", result.notes[1]);
+    await waitFor(page, shown, result.notes[0], `the note "${result.notes[0]}"`);
+    check(await page.$eval("#note-text", (e) => e.value) === result.notes[1], "the note typed while the first was sent is kept");
+    await page.click("#add-note");
+    await waitFor(page, shown, result.notes[1], `the note "${result.notes[1]}"`);
+    await waitFor(page, () => document.getElementById("note-text").value === "", undefined, "the note box emptied after adding");
     result.shown_notes = await page.$$eval("#notes li", (items) => items.map((li) => ({ kind: li.className, text: li.lastChild.textContent })));
     check(await page.$eval("#note-text", (e) => e.value) === "", "the note box is emptied after adding");
     result.balance_after = await page.$$eval("#balance tbody tr", (rows) =>
