@@ -167,7 +167,7 @@ class Scene:
 
     @staticmethod
     def builtin(name: str, robot: Optional[Robot] = None) -> Scene:
-        """A built-in scene: study-wide, study-conflict, prior-art (robot: the JACO2)."""
+        """A built-in scene: study-wide, study-conflict, prior-art, practice, study-wide-taught, study-conflict-taught (robot: the JACO2)."""
     @staticmethod
     def load(path: str, robot: Optional[Robot] = None) -> Scene:
         """A scene TOML file, as in the repository's scenes/ (robot: the JACO2)."""

@@ -90,7 +90,8 @@ fn robot_of(robot: Option<&PyRobot>) -> Arc<Robot> {
 
 #[pymethods]
 impl PyScene {
-    /// A built-in scene: study-wide, study-conflict, prior-art.
+    /// A built-in scene: study-wide, study-conflict, prior-art, practice, study-wide-taught,
+    /// study-conflict-taught.
     #[staticmethod]
     #[pyo3(signature = (name, robot = None))]
     fn builtin(name: &str, robot: Option<&PyRobot>) -> PyResult<Self> {

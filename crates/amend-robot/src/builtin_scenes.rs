@@ -1,5 +1,8 @@
 //! The scenes built into amend, so that every command and library runs from anywhere without
-//! the repository's files: the two scenes of the paper's user study and the prior art's scene.
+//! the repository's files: the two scenes of the paper's user study, the prior art's scene, the
+//! studio's practice scene and the study scenes' taught variants (`study-wide-taught`,
+//! `study-conflict-taught`: every feature whose weight participants teach is active on the
+//! straight line, so every one can be learned; docs/STUDIO.md).
 //!
 //! Their TOML lives in this crate (`scenes/`); the repository's `scenes/` folder holds the same
 //! files for people to read and copy, kept equal by a test.
@@ -9,16 +12,25 @@ use crate::robot::Robot;
 use crate::scene::Scene;
 
 /// (name, TOML) of every built-in scene.
-pub const BUILTIN_SCENES: [(&str, &str); 3] = [
+pub const BUILTIN_SCENES: [(&str, &str); 6] = [
     ("study-wide", include_str!("../scenes/study_wide.toml")),
     (
         "study-conflict",
         include_str!("../scenes/study_conflict.toml"),
     ),
     ("prior-art", include_str!("../scenes/prior_art.toml")),
+    ("practice", include_str!("../scenes/practice.toml")),
+    (
+        "study-wide-taught",
+        include_str!("../scenes/study_wide_taught.toml"),
+    ),
+    (
+        "study-conflict-taught",
+        include_str!("../scenes/study_conflict_taught.toml"),
+    ),
 ];
 
-/// The names of the built-in scenes of the paper's user study.
+/// The names of the built-in scenes of the paper's user study (not their taught variants).
 pub const STUDY_SCENE_NAMES: [&str; 2] = ["study-wide", "study-conflict"];
 
 /// The TOML of a built-in scene, by name.
@@ -30,7 +42,8 @@ pub fn builtin_scene(name: &str) -> Option<&'static str> {
 }
 
 impl Scene {
-    /// A built-in scene (`study-wide`, `study-conflict`, `prior-art`) for `robot`.
+    /// A built-in scene (`study-wide`, `study-conflict`, `prior-art`, `practice`,
+    /// `study-wide-taught`, `study-conflict-taught`) for `robot`.
     pub fn builtin(name: &str, robot: &Robot) -> Result<Scene> {
         let text = builtin_scene(name).ok_or_else(|| RobotError::UnknownScene {
             name: name.to_string(),

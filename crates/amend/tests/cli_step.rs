@@ -203,7 +203,7 @@ fn bad_steps_are_refused_with_the_reason() {
         (
             &["--scene", "nowhere", "--norm", "velocity"],
             request.clone(),
-            "neither a built-in scene (study-wide, study-conflict, prior-art) nor an existing file",
+            "neither a built-in scene (study-wide, study-conflict, prior-art, practice, study-wide-taught, study-conflict-taught) nor an existing file",
         ),
         (
             &[

@@ -9,7 +9,12 @@ use crate::scenes::scene_path;
 #[test]
 fn study_scenes_carry_their_preferences_and_they_name_real_features() {
     let robot = Arc::new(Robot::jaco2());
-    for file in ["study_wide.toml", "study_conflict.toml"] {
+    for file in [
+        "study_wide.toml",
+        "study_conflict.toml",
+        "study_wide_taught.toml",
+        "study_conflict_taught.toml",
+    ] {
         let scene = Scene::from_file(scene_path(file), &robot).unwrap();
         let names: Vec<&str> = scene
             .preferences()

@@ -1,7 +1,11 @@
 //! The shipped scenes load and are sound (start and goal collision-free and above the table,
-//! the cup upright); every bad scene input is refused with a message naming the field.
+//! the cup upright), the study scenes and their taught variants are what they are meant to be;
+//! every bad scene input is refused with a message naming the field.
 
-use amend_robot::{AxisBox, Contacts, Robot, Scene};
+use std::sync::Arc;
+
+use amend_core::Trajectory;
+use amend_robot::{AxisBox, Contacts, FeatureSet, Robot, Scene};
 use nalgebra::Vector3;
 
 use crate::common::assert_message;
@@ -22,7 +26,14 @@ pub fn on_line(scene: &Scene, s: f64) -> Vec<f64> {
         .collect()
 }
 
-pub const SCENES: [&str; 3] = ["study_wide.toml", "study_conflict.toml", "prior_art.toml"];
+pub const SCENES: [&str; 6] = [
+    "study_wide.toml",
+    "study_conflict.toml",
+    "prior_art.toml",
+    "practice.toml",
+    "study_wide_taught.toml",
+    "study_conflict_taught.toml",
+];
 
 #[test]
 fn shipped_scenes_are_sound() {
@@ -52,20 +63,31 @@ fn shipped_scenes_are_sound() {
     }
 }
 
+/// How the straight line from start to goal passes the scene's laptop: the tip's closest
+/// horizontal approach to its centre, the feature's radius, and whether the tip ever comes
+/// over the laptop's box.
+fn past_the_laptop(robot: &Robot, scene: &Scene) -> (f64, f64, bool) {
+    let laptop = scene.laptop().unwrap();
+    let mut closest = f64::INFINITY;
+    let mut over_it = false;
+    for t in 0..=40 {
+        let s = t as f64 / 40.0;
+        let q = on_line(scene, s);
+        let p = robot.tip_pose(&q).unwrap().translation.vector;
+        closest = closest.min((p - laptop.shape.centre).xy().norm());
+        let outside = laptop.shape.outside(&p);
+        over_it |= outside.x < 0.0 && outside.y < 0.0;
+    }
+    (closest, laptop.radius, over_it)
+}
+
 #[test]
 fn the_study_scenes_differ_as_intended() {
     let robot = Robot::jaco2();
     let horizontal = |file: &str| {
         let scene = Scene::from_file(scene_path(file), &robot).unwrap();
-        let laptop = scene.laptop().unwrap();
-        let mut closest = f64::INFINITY;
-        for t in 0..=40 {
-            let s = t as f64 / 40.0;
-            let q = on_line(&scene, s);
-            let p = robot.tip_pose(&q).unwrap().translation.vector;
-            closest = closest.min((p - laptop.shape.centre).xy().norm());
-        }
-        (closest, laptop.radius)
+        let (closest, radius, _) = past_the_laptop(&robot, &scene);
+        (closest, radius)
     };
     let (wide, r) = horizontal("study_wide.toml");
     assert!(
@@ -76,6 +98,67 @@ fn the_study_scenes_differ_as_intended() {
     assert!(
         conflict < 0.2 * r,
         "the conflict scene's path passes over the laptop ({conflict})"
+    );
+}
+
+/// The taught variants: the same task, start, goal and taught weights as their study scene,
+/// but every taught feature is active (phi > 0.01) on the straight line, the plan before any
+/// correction (w = 0), so the first correction can already teach every weight. In the study
+/// scenes themselves laptop and over_table (study-wide) and over_table (study-conflict) are 0
+/// on it, and at the study's betas stay 0 on every plan and extrapolation ideal corrections
+/// lead to, so their weights are never learned (docs/STUDIO.md). study-wide-taught's path comes
+/// inside the laptop's radius but beside it, not over it (the conflict scenes' condition);
+/// study-conflict-taught's still passes over it.
+#[test]
+fn in_the_taught_variants_every_taught_weight_matters() {
+    let robot = Arc::new(Robot::jaco2());
+    let straight_phi = |scene: &Scene, name: &str| {
+        let features = FeatureSet::from_scene(Arc::clone(&robot), scene);
+        let xi = Trajectory::straight_line(scene.start(), scene.goal(), 41).unwrap();
+        features.evaluate(&xi).unwrap()[features.index(name).unwrap()]
+    };
+    for (default, taught, inactive) in [
+        (
+            "study_wide.toml",
+            "study_wide_taught.toml",
+            &["laptop", "over_table"][..],
+        ),
+        (
+            "study_conflict.toml",
+            "study_conflict_taught.toml",
+            &["over_table"][..],
+        ),
+    ] {
+        let default = Scene::from_file(scene_path(default), &robot).unwrap();
+        let scene = Scene::from_file(scene_path(taught), &robot).unwrap();
+        assert_eq!(scene.start(), default.start(), "{taught}");
+        assert_eq!(scene.goal(), default.goal(), "{taught}");
+        assert_eq!(scene.preferences(), default.preferences(), "{taught}");
+        for name in inactive {
+            let phi = straight_phi(&default, name);
+            assert!(
+                phi == 0.0,
+                "{} on {}'s straight line: {phi}",
+                name,
+                default.name()
+            );
+        }
+        for (name, _) in scene.preferences() {
+            let phi = straight_phi(&scene, name);
+            assert!(phi > 0.01, "{name} on {taught}'s straight line: {phi}");
+        }
+    }
+    let wide = Scene::from_file(scene_path("study_wide_taught.toml"), &robot).unwrap();
+    let (closest, r, over_it) = past_the_laptop(&robot, &wide);
+    assert!(
+        0.2 * r < closest && closest < r && !over_it,
+        "study-wide-taught's path comes inside the laptop's radius, beside it ({closest} vs {r}, over it: {over_it})"
+    );
+    let conflict = Scene::from_file(scene_path("study_conflict_taught.toml"), &robot).unwrap();
+    let (closest, r, _) = past_the_laptop(&robot, &conflict);
+    assert!(
+        closest < 0.2 * r,
+        "study-conflict-taught's path passes over the laptop ({closest})"
     );
 }
 

@@ -17,7 +17,8 @@ use super::robot_arg::RobotArgs;
 /// Example: amend features --scene scenes/study_wide.toml --trajectory xi.json
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A built-in scene (study-wide, study-conflict, prior-art) or a scene TOML file.
+    /// A built-in scene (study-wide, study-conflict, prior-art, practice, study-wide-taught,
+    /// study-conflict-taught) or a scene TOML file.
     #[arg(long, value_name = "NAME|FILE")]
     scene: String,
 

@@ -24,7 +24,8 @@ use super::robot_arg::RobotArgs;
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, allow_negative_numbers = true)]
 pub struct Args {
-    /// A built-in scene (study-wide, study-conflict, prior-art) or a scene TOML file.
+    /// A built-in scene (study-wide, study-conflict, prior-art, practice, study-wide-taught,
+    /// study-conflict-taught) or a scene TOML file.
     #[arg(long, value_name = "NAME|FILE")]
     scene: String,
 

@@ -6,7 +6,8 @@ use amend_robot::{BUILTIN_SCENES, Robot, Scene, builtin_scene};
 use anyhow::{Result, bail};
 
 /// The scene `name` names for `robot`: a built-in one (study-wide, study-conflict,
-/// prior-art) or the TOML file at that path.
+/// prior-art, practice, study-wide-taught, study-conflict-taught) or the TOML file at that
+/// path.
 pub fn load_scene(name: &str, robot: &Robot) -> Result<Scene> {
     if builtin_scene(name).is_some() {
         return Ok(Scene::builtin(name, robot)?);

@@ -32,7 +32,8 @@ use anyhow::{Context, Result};
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment)]
 pub struct Args {
-    /// The scene of the exploration page: study-wide, study-conflict, or a scene TOML file.
+    /// The scene of the exploration page: a built-in scene (study-wide, study-conflict,
+    /// study-wide-taught, study-conflict-taught, practice, prior-art) or a scene TOML file.
     #[arg(long, value_name = "FILE", default_value = "study-wide")]
     scene: String,
 
