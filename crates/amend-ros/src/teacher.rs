@@ -14,7 +14,7 @@ use amend_core::{Correction, Interpretation, Interpreter, Learner, LearnerSpec, 
 use amend_learn::{BeliefState, Reference, SceneTask, Score, Task, step_interpreted};
 use amend_plan::{Status, TaskSettings};
 use amend_robot::{Robot, Scene};
-use amend_studio::store::{CorrectionRow, NewSession, PlanRow, Store};
+use amend_studio::store::{CorrectionRow, NewBlock, NewSession, PlanRow, Store};
 use serde::Serialize;
 
 use crate::config::BridgeConfig;
@@ -175,7 +175,12 @@ impl Teacher {
                     features: &names,
                     truth: truth.as_deref(),
                     goal: goal.as_ref(),
-                    blocks: vec![(&teacher.norm_label, "robot", teacher.beta)],
+                    blocks: vec![NewBlock {
+                        norm: &teacher.norm_label,
+                        label: "robot",
+                        beta: teacher.beta,
+                        practice: None,
+                    }],
                 },
                 &PlanRow {
                     block: 0,

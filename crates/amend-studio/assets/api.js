@@ -94,5 +94,8 @@ export const api = {
   answer: (token, choice) => call("POST", session(token, "answer"), { choice }),
   stop: (token) => call("POST", session(token, "stop")),
   statements: (token, answers) => call("POST", session(token, "statements"), { answers }),
-  timing: (token, kind, ms) => call("POST", session(token, "timings"), { kind, ms }),
+  // A latency the page measured: `ms` to the frame drawn, `presented` to the next animation
+  // frame after it, the preview drawn (drags).
+  timing: (token, kind, ms, presented, preview) =>
+    call("POST", session(token, "timings"), { kind, ms, presented_ms: presented, ...(preview === undefined ? {} : { preview }) }),
 };

@@ -77,7 +77,8 @@ function ago(at) {
 
 function progressText(p) {
   if (p.finished) return `done (${p.parts} parts)`;
-  return `part ${p.part} of ${p.parts} · ${p.corrections} correction${p.corrections === 1 ? "" : "s"} · ${PHASES[p.phase] || p.phase}`;
+  const where = p.practice ? "practice round" : `part ${p.part} of ${p.parts}`;
+  return `${where} · ${p.corrections} correction${p.corrections === 1 ? "" : "s"} · ${PHASES[p.phase] || p.phase}`;
 }
 
 function statusBadge(s) {
@@ -211,7 +212,7 @@ function renderLive() {
   title.replaceChildren(el("span", { text: s.participant + " " }), statusBadge(s));
   document.getElementById("facts").replaceChildren(
     ...fact("Phase", PHASES[s.progress.phase] || s.progress.phase),
-    ...fact("Part", `${s.progress.part} of ${s.progress.parts}`),
+    ...fact("Part", s.progress.practice ? `practice round (then ${s.progress.parts} parts)` : `${s.progress.part} of ${s.progress.parts}`),
     ...fact("Corrections", `${s.progress.corrections} in this part`),
     ...fact("Cell", s.cell === null ? "-" : String(s.cell)),
     ...fact("Scene", s.scene),
@@ -224,7 +225,7 @@ function renderLive() {
     ...fact("Session", s.token));
   document.getElementById("live-at").textContent = `Refreshed every second; last at ${clock(state.liveAt)} UTC. Newest first.`;
   document.getElementById("events").replaceChildren(...live.events.map((e) => {
-    const where = [e.part ? `part ${e.part}` : "", e.correction ? `correction ${e.correction}` : ""].filter(Boolean).join(", ");
+    const where = [e.practice ? "practice" : e.part ? `part ${e.part}` : "", e.correction ? `correction ${e.correction}` : ""].filter(Boolean).join(", ");
     return el("li", { class: "event" },
       el("time", { text: clock(e.at) }),
       el("span", { text: [e.kind, where, e.detail].filter(Boolean).join(" · ") }));

@@ -106,7 +106,9 @@ const amendState = {
   camera: null,
   dragPlane: "table",
   dragTarget: null,
-  latencies: { drag: [], dragServer: [], commit: [], commitPlan: [] },
+  // The page's latencies, ms: a move to its answer drawn (and presented: the next animation
+  // frame), its server time; Correct to the new plan drawn (and presented), its planning time.
+  latencies: { drag: [], dragPresented: [], dragServer: [], commit: [], commitPresented: [], commitPlan: [] },
 };
 window.amendState = amendState;
 
@@ -120,6 +122,8 @@ let ask = false;
 let animation = null;
 let showGoal = false;
 let pointer = null;
+// Whether a joint slider is held (a drag with the sliders is in progress).
+let sliderHeld = false;
 let inflight = false;
 let pendingDrag = null;
 let commitClock = null;
@@ -291,7 +295,9 @@ function drawScene(now) {
     if (selected !== null && view.phase === "correct") r.sphere(view.plan.tips[selected], 0.022, COLORS.selected);
   }
   const asking = view.phase === "ask" && view.query;
-  const corrected = asking ? null : preview ? { tips: preview.tips, waypoints: preview.corrected.waypoints } : view.corrected;
+  // Under the protocol's preview = "on-release" the interpretation waits for the release.
+  const held = preview && previewHeld();
+  const corrected = asking || held ? null : preview ? { tips: preview.tips, waypoints: preview.corrected.waypoints } : view.corrected;
   if (corrected && planShown) {
     r.path(corrected.tips, 0.008, COLORS.corrected, 0.012);
     shadow(corrected.tips, COLORS.corrected, 0.006);
@@ -326,7 +332,7 @@ function drawScene(now) {
     if (preview && vec3.length(vec3.sub(arm.tip, from)) > 0.01) r.cylinder(from, arm.tip, 0.002, COLORS.selected);
     if (hovered !== null && pointer === null) r.marker(view.plan.tips[hovered], 0.03, COLORS.hover, camera);
   }
-  return { corrected, arm, planShown, ghost, under, foot, shadows };
+  return { corrected, arm, planShown, ghost, under, foot, shadows, held };
 }
 
 // Points the top and side views frame: the table's top (with `table`), the laptop's zone,
@@ -412,7 +418,7 @@ function frame(now) {
   camera.resize(canvas.clientWidth, canvas.clientHeight);
   renderer.begin(camera);
   const planDrawn = view.plan;
-  const { corrected, arm, planShown, ghost, under, foot, shadows } = drawScene(now);
+  const { corrected, arm, planShown, ghost, under, foot, shadows, held } = drawScene(now);
   renderer.end();
   let inset = null;
   // The inset from the cup's first move to its release (a click on the cup shows none).
@@ -459,6 +465,7 @@ function frame(now) {
     corrected: corrected ? corrected.tips : null,
     correctedWaypoints: corrected ? corrected.waypoints : null,
     preview: preview ? preview.preview : null,
+    previewHeld: Boolean(held),
     options: view.phase === "ask" && view.query ? view.query.options.map((o) => o.tips) : null,
     selected,
     cup: arm.tip,
@@ -475,19 +482,33 @@ function frame(now) {
   };
   amendState.ready = true;
   amendState.animating = Boolean(animation) || scheduled;
+  // Each latency is sent once the browser has presented the frame: at the next animation
+  // frame, which runs after this one reached the screen.
   if (preview && !preview.drawnAt) {
     preview.drawnAt = drawnAt;
-    const ms = drawnAt - preview.clock;
+    const { clock, preview: id } = preview;
+    const ms = drawnAt - clock;
     amendState.latencies.drag.push(ms);
     amendState.latencies.dragServer.push(preview.server_ms.total);
-    api.timing(view.token, "drag", ms).catch(() => {});
+    const token = view.token;
+    requestAnimationFrame(() => {
+      const presented = Math.max(ms, performance.now() - clock);
+      amendState.latencies.dragPresented.push(presented);
+      api.timing(token, "drag", ms, presented, id).catch(() => {});
+    });
   }
   if (commitClock && commitClock.view === view) {
-    const ms = drawnAt - commitClock.start;
+    const { start } = commitClock;
+    const ms = drawnAt - start;
     amendState.latencies.commit.push(ms);
     amendState.latencies.commitPlan.push(view.plan_ms ?? 0);
     commitClock = null;
-    api.timing(view.token, "commit", ms).catch(() => {});
+    const token = view.token;
+    requestAnimationFrame(() => {
+      const presented = Math.max(ms, performance.now() - start);
+      amendState.latencies.commitPresented.push(presented);
+      api.timing(token, "commit", ms, presented).catch(() => {});
+    });
   }
   if (animation) schedule();
 }
@@ -502,7 +523,8 @@ function setView(next, animate) {
   amendState.phase = view.phase;
   amendState.iteration = view.iteration;
   amendState.maxCorrections = view.max_corrections ?? null;
-  amendState.block = { position: view.block.position, label: view.block.label, count: view.block.count };
+  const b = view.block;
+  amendState.block = { position: b.position, label: b.label, count: b.count, practice: b.practice, part: b.part, parts: b.parts };
   amendState.plan = view.plan.waypoints;
   amendState.belief = view.belief ? JSON.parse(JSON.stringify(view.belief)) : null;
   amendState.query = view.query
@@ -641,6 +663,12 @@ function sendDrag(request, clock) {
         sendDrag(next.request, next.clock);
       }
     });
+}
+
+// Whether the interpretation of the drag in progress waits for its release (the protocol's
+// preview = "on-release"): the cup or a joint slider is held.
+function previewHeld() {
+  return view.preview === "on-release" && (pointer?.kind === "cup" || sliderHeld);
 }
 
 function selectWaypoint(t) {
@@ -825,6 +853,13 @@ function endPointer(e) {
   schedule();
 }
 canvas.addEventListener("pointerup", endPointer);
+// A slider let go anywhere ends its drag (its change event may not come if nothing moved).
+window.addEventListener("pointerup", () => {
+  if (sliderHeld) {
+    sliderHeld = false;
+    schedule();
+  }
+});
 canvas.addEventListener("pointercancel", endPointer);
 window.addEventListener("keydown", (e) => {
   if (e.key === "Shift") setShift(true);
@@ -932,8 +967,9 @@ function refreshControls() {
 // Where a participant is in the session, e.g. "Part 1 of 2 · correction 3 of 5": the
 // correction being made, or, while rating it, the one just made.
 function progressText(v) {
-  const part = `Part ${v.block.position + 1} of ${v.block.count}`;
-  if (v.phase === "done") return `All ${v.block.count} parts done`;
+  const part = v.block.practice ? "Practice" : `Part ${v.block.part} of ${v.block.parts}`;
+  if (v.phase === "done") return `All ${v.block.parts} parts done`;
+  if (v.phase === "statements" && v.block.practice) return "Practice · done";
   if (v.phase === "goal") return `${part} · the goal`;
   if (v.phase === "statements") return `${part} · questions`;
   const correction = Math.min(v.iteration + (v.phase === "correct" ? 1 : 0), v.max_corrections);
@@ -945,7 +981,7 @@ function renderStatus() {
   progressLine.hidden = view.mode !== "study";
   if (view.mode === "study") {
     parts.push(`Participant ${view.participant}`);
-    parts.push(`Method ${view.block.label}`);
+    parts.push(view.block.practice ? "Practice round" : `Method ${view.block.label}`);
     progressLine.textContent = progressText(view);
     amendState.progress = progressLine.textContent;
   } else {
@@ -969,6 +1005,8 @@ function waypointControls() {
       el("span", { text: `J${j + 1}` }),
       el("input", {
         type: "range", id: `joint-${j + 1}`, min: String(lo), max: String(hi), step: "0.005", value: String(q[j]),
+        onpointerdown: () => { sliderHeld = true; },
+        onchange: () => { sliderHeld = false; schedule(); },
         oninput: (e) => {
           const next = (preview ? preview.q : view.plan.waypoints[selected]).slice();
           next[j] = Number(e.target.value);
@@ -1024,7 +1062,7 @@ function renderPanel() {
   const parts = [card(null, el("p", { class: "task", text: view.text.task }))];
   const phase = view.phase;
   if (phase === "goal") {
-    parts.push(card("The goal",
+    parts.push(card(view.block.practice ? "Practice: the goal" : "The goal",
       el("p", { text: view.text.goal }),
       el("div", { class: "buttons" },
         button("replay", "Replay", () => { animation = { path: view.goal, start: performance.now() }; amendState.animating = true; schedule(); }),
@@ -1053,6 +1091,11 @@ function renderPanel() {
       el("div", { class: "buttons sticky" }, submit)));
   } else if (phase === "ask") {
     parts.push(queryCard());
+  } else if (phase === "statements" && view.block.practice) {
+    parts.push(card("The practice is over",
+      el("p", { text: view.text.practice_done }),
+      el("div", { class: "buttons" },
+        button("end-practice", "Start the study", () => act(() => api.statements(view.token, []), "statements"), true))));
   } else if (phase === "statements") {
     statements = new Array(view.text.statements.length).fill(0);
     const anchors = [view.text.disagree, view.text.agree];

@@ -38,6 +38,9 @@ const OUT = required("AMEND_E2E_OUT");
 const SHOTS = process.env.AMEND_SCREENSHOTS || null;
 const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
 const DB = join(DIR, "studio.sqlite");
+// The paper's protocol with a practice round of one correction before the parts.
+const PROTOCOL = join(DIR, "protocol.toml");
+const STUDY = ["--protocol", PROTOCOL];
 const DRAG_MOVES = 30;
 const TIMEOUT = 60_000;
 
@@ -213,7 +216,7 @@ const lines = (page, selector) =>
   });
 
 // The progress line the page should show: "Part 1 of 2 · correction 3 of 5".
-const progress = (s, rest) => `Part ${s.block.position + 1} of ${s.block.count} · ${rest}`;
+const progress = (s, rest) => `Part ${s.block.part} of ${s.block.parts} · ${rest}`;
 
 // The sizes every control must fit in (issue 16, item 5), and the one the test runs at.
 const LAYOUTS = [{ width: 1280, height: 720 }, { width: 1920, height: 1080 }];
@@ -450,15 +453,98 @@ async function placing(browser) {
   }
 }
 
+// The protocol's preview = "on-release" (issue 16, item 5): while the cup is held the arm
+// follows it but no interpretation is drawn; released, it is. A third studio, with no consent
+// or questions to answer first.
+async function previewOnRelease(browser) {
+  const db = join(DIR, "release.sqlite");
+  const protocol = join(DIR, "release.toml");
+  writeFileSync(protocol, 'preview = "on-release"\ndemographics = []\n[consent]\ntext = ""\n');
+  const server = await startServer(db, null, ["--protocol", protocol]);
+  const page = await browser.newPage();
+  page.on("console", (m) => m.type() === "error" && consoleErrors.push(m.text()));
+  page.on("pageerror", (e) => consoleErrors.push(String(e)));
+  try {
+    const created = await fetch(`${server.url}api/sessions`, {
+      method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify({ mode: "study", participant: "R1" }),
+    }).then((r) => r.json());
+    await page.goto(`${server.url}?session=${created.token}`);
+    await idle(page, "goal");
+    await page.click("#begin");
+    await idle(page, "correct");
+    let s = await state(page);
+    let [x, y] = s.drawn.cupScreen;
+    await page.mouse.move(x, y);
+    await page.mouse.down();
+    for (let k = 1; k <= 6; k++) {
+      await page.mouse.move(x + 3 * k, y + 4 * k);
+      await waitFor(page, (n) => window.amendState.latencies.drag.length >= n && !window.amendState.busy, k, `held move ${k} drawn`);
+    }
+    const held = await state(page);
+    check(held.preview && held.drawn.previewHeld && held.drawn.corrected === null, "while the cup is held, no interpretation is drawn");
+    check(JSON.stringify(held.drawn.cup) !== JSON.stringify(s.drawn.cup), "the arm follows the held cup");
+    await shot(page, "studio-preview-held.png");
+    await page.mouse.up();
+    await waitFor(page, () => window.amendState.drawn && !window.amendState.drawn.previewHeld && window.amendState.drawn.corrected !== null, undefined, "the interpretation drawn on release");
+    s = await state(page);
+    check(s.drawn.preview === held.preview.id, "the interpretation drawn is the last held move's");
+    await waitFor(page, (n) => window.amendState.latencies.dragPresented.length >= n, 6, "the held moves' frames presented");
+    s = await state(page);
+    check(s.latencies.dragPresented.every((p, k) => p >= s.latencies.drag[k]), "a frame is presented after it is drawn");
+    await page.close();
+    log("preview on release: none drawn while the cup is held, drawn once released");
+    return { db, token: created.token, preview: held.preview.id };
+  } finally {
+    await kill(server);
+  }
+}
+
 const median = (xs) => {
   const s = [...xs].sort((a, b) => a - b);
   const m = s.length >> 1;
   return s.length % 2 ? s[m] : (s[m - 1] + s[m]) / 2;
 };
 
+// The practice round, from its goal to its end (issue 16, item 2): its own scene (no laptop),
+// progress and labels, one correction rated, then "The practice is over" and the first part.
+async function practiceRound(page) {
+  const goal = await state(page);
+  check(goal.block.practice && goal.block.part === 0 && goal.block.parts === 2, `the practice comes first: ${JSON.stringify(goal.block)}`);
+  check(goal.progress === "Practice · the goal", `the practice's progress: ${goal.progress}`);
+  check((await page.textContent("#status")).includes("Practice round"), "the status line names the practice");
+  check(JSON.stringify(goal.legend) === JSON.stringify(["goal"]), `the practice scene has no laptop: ${goal.legend}`);
+  check((await page.textContent("#panel")).includes("Practice round: teach the robot"), "the practice's task is shown");
+  await shot(page, "studio-practice-goal.png");
+  await layoutFits(page, "the practice's goal");
+  await page.click("#begin");
+  await idle(page, "correct");
+  check((await state(page)).progress === "Practice · correction 1 of 1", `the practice's progress: ${(await state(page)).progress}`);
+  await dragCup(page, 8, [2, 3]);
+  const drawn = await drawnPreview(page);
+  await page.click("#correct");
+  await idle(page, "rate");
+  await page.check("#rating-corrected-4");
+  await page.check("#rating-planned-4");
+  await page.click("#submit-ratings");
+  await idle(page, "statements");
+  const over = await state(page);
+  check(over.progress === "Practice · done", `the practice's end: ${over.progress}`);
+  check(await page.isVisible("#end-practice") && !(await page.$("fieldset.likert")), "the practice ends without statements");
+  check((await page.textContent("#panel")).includes("The practice is over"), "the page says the practice is over");
+  await shot(page, "studio-practice-done.png");
+  await layoutFits(page, "the practice's end");
+  await page.click("#end-practice");
+  await idle(page, "goal");
+  const first = await state(page);
+  check(!first.block.practice && first.block.part === 1 && first.block.position === 1, `the first part after the practice: ${JSON.stringify(first.block)}`);
+  log("practice: its goal, one correction rated, its end, then part 1");
+  return { token: goal.token, preview: drawn.id };
+}
+
 async function main() {
   mkdirSync(DIR, { recursive: true });
-  let server = await startServer();
+  writeFileSync(PROTOCOL, '[practice]\nscene = "practice"\nmax_corrections = 1\n');
+  let server = await startServer(DB, null, STUDY);
   log(`server at ${server.url}`);
   const browser = await chromium.launchPersistentContext(join(DIR, "profile"), {
     executablePath: CHROMIUM,
@@ -578,11 +664,13 @@ async function main() {
 
     // ---- placing the cup precisely (study-conflict) -------------------------------------
     result.placing = await placing(browser);
+    result.release = await previewOnRelease(browser);
 
     // ---- study ------------------------------------------------------------------------
     await page.goto(server.url);
     await waitFor(page, () => window.amendState.ready && document.getElementById("participant"), undefined, "the start screen");
     await layoutFits(page, "the start screen");
+    await shot(page, "studio-start.png");
     // No label: the message in plain words, over the start screen; cleared when the retry starts.
     await page.click("#start-study");
     await waitFor(page, () => window.amendState.error !== null, undefined, "the start screen's message");
@@ -614,6 +702,7 @@ async function main() {
     await waitFor(page, () => !window.amendState.intake && !window.amendState.busy, undefined, "the consent and answers saved");
     await idle(page, "goal");
     check(await page.$eval("#start", (s) => s.hidden) && !(await messageShown(page)), "the screen and the message gone");
+    result.practice = await practiceRound(page);
     const goalState = await state(page);
     check(goalState.error === null && goalState.progress === progress(goalState, "the goal"), `the progress at the goal: ${goalState.progress}`);
     await idle(page, "goal");
@@ -673,6 +762,7 @@ async function main() {
     }
     await dragCup(page, 16, [2, 3]);
     const studyPreview = await drawnPreview(page);
+    await shot(page, "studio-study-correct.png");
     await page.click("#correct");
     await idle(page, "rate");
     await shot(page, "studio-study-rate.png");
@@ -707,7 +797,7 @@ async function main() {
     check(!/Failed to fetch/.test(await page.evaluate(() => document.body.innerText)), "no 'Failed to fetch' on the page");
     await shot(page, "studio-connection.png");
     const before = (await state(page)).latencies.drag.length;
-    server = await startServer(DB, null, [], port);
+    server = await startServer(DB, null, STUDY, port);
     log(`server back on port ${port}`);
     await waitFor(page, (n) => window.amendState.connected && window.amendState.latencies.drag.length > n && !window.amendState.busy, before, "the banner gone and the drag through");
     const back = await state(page);
@@ -717,7 +807,7 @@ async function main() {
     // ---- kill the server mid-session, start it again, resume ------------------------------
     await kill(server);
     log("server killed (SIGKILL)");
-    server = await startServer();
+    server = await startServer(DB, null, STUDY);
     log(`server restarted at ${server.url}`);
     await page.goto(`${server.url}?session=${rated.token}`);
     await idle(page, "correct");
@@ -737,7 +827,7 @@ async function main() {
     await page.click("#submit-statements");
     await idle(page, "goal");
     const next = await state(page);
-    check(next.block.position === 1, "the next part begins with its goal");
+    check(next.block.part === 2 && !next.block.practice, "the next part begins with its goal");
     check(next.block.label !== studyStart.block.label, "the parts have different labels");
     check(next.progress === progress(next, "the goal"), `the second part's progress: ${next.progress}`);
     // The second part: "It's right now" at once, and Yes.
@@ -747,6 +837,15 @@ async function main() {
     await waitFor(page, () => window.amendState.confirming !== null, undefined, "the question before stopping");
     await page.click("#confirm-yes");
     await idle(page, "statements");
+    // Its statements, and the session is done.
+    for (let k = 0; k < statementCount; k++) await page.check(`#statement-${k + 1}-4`);
+    await page.click("#submit-statements");
+    await idle(page, "done");
+    const done = await state(page);
+    check(done.progress === "All 2 parts done", `the progress at the end: ${done.progress}`);
+    check((await page.textContent("#panel")).includes("The session is complete"), "the page thanks the participant");
+    await shot(page, "studio-study-done.png");
+    await layoutFits(page, "the end");
     // The console's errors, but the refusals and the lost connection the test caused itself.
     const expected = /Failed to load resource: (the server responded with a status of (400|422)|net::ERR_CONNECTION_REFUSED)/;
     const unexpected = consoleErrors.filter((e) => !expected.test(e));

@@ -36,6 +36,8 @@ pub struct App {
     pub explore_world: Arc<SceneWorld>,
     /// The protocol's scenes, in order.
     pub study_worlds: Vec<Arc<SceneWorld>>,
+    /// The practice round's scene, if the protocol has a practice round.
+    pub practice_world: Option<Arc<SceneWorld>>,
     /// The database.
     pub store: Arc<Mutex<Store>>,
     sessions: AsyncMutex<HashMap<String, SharedSession>>,
@@ -64,7 +66,7 @@ pub fn resolve_scene(entry: &str, dir: Option<&Path>) -> Result<(String, String)
     };
     let text = std::fs::read_to_string(&path).map_err(|source| StudioError::Io {
         context: format!(
-            "scene '{entry}' is not a built-in scene (study-wide, study-conflict) and {} cannot be read",
+            "scene '{entry}' is not a built-in scene (study-wide, study-conflict, prior-art, practice, study-wide-taught, study-conflict-taught) and {} cannot be read",
             path.display()
         ),
         source,
@@ -93,6 +95,11 @@ impl App {
             .iter()
             .map(|s| resolve_scene(s, dir).and_then(&mut load))
             .collect::<Result<Vec<_>>>()?;
+        let practice_world = protocol
+            .practice
+            .as_ref()
+            .map(|p| resolve_scene(&p.scene, dir).and_then(&mut load))
+            .transpose()?;
         let explore = config.explore_scene.as_deref().unwrap_or("study-wide");
         let explore_world = load(resolve_scene(explore, None)?)?;
         let store = Store::open(&config.db)?;
@@ -102,6 +109,7 @@ impl App {
             protocol,
             explore_world,
             study_worlds,
+            practice_world,
             store: Arc::new(Mutex::new(store)),
             sessions: AsyncMutex::new(HashMap::new()),
             worlds: Mutex::new(worlds),
@@ -154,29 +162,36 @@ impl App {
                 }
             }
         };
-        let key = (stored.scene.1.clone(), stored.waypoints);
+        // Every block is on the session's scene but the practice round, on its own.
+        let worlds = stored
+            .blocks
+            .iter()
+            .map(|b| {
+                let (name, toml) = b.practice.as_ref().unwrap_or(&stored.scene);
+                self.world(name, toml, stored.waypoints)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Session::resume(stored, protocol, worlds, &self.store)
+    }
+
+    /// The scene with `toml` at `waypoints` waypoints, loaded once.
+    fn world(&self, name: &str, toml: &str, waypoints: usize) -> Result<Arc<SceneWorld>> {
+        let key = (toml.to_string(), waypoints);
         let cached = self
             .worlds
             .lock()
             .unwrap_or_else(|p| p.into_inner())
             .get(&key)
             .cloned();
-        let world = match cached {
-            Some(w) => w,
-            None => {
-                let w = Arc::new(SceneWorld::load(
-                    &stored.scene.0,
-                    &stored.scene.1,
-                    stored.waypoints,
-                )?);
-                self.worlds
-                    .lock()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .insert(key, Arc::clone(&w));
-                w
-            }
-        };
-        Session::resume(stored, protocol, world, &self.store)
+        if let Some(w) = cached {
+            return Ok(w);
+        }
+        let w = Arc::new(SceneWorld::load(name, toml, waypoints)?);
+        self.worlds
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .insert(key, Arc::clone(&w));
+        Ok(w)
     }
 }
 

@@ -19,6 +19,8 @@
 //! | `drag_distance_m` | 1..k | the cup's path over those cup drags, metres |
 //! | `drag_distance_rad` | 1..k | the configuration's path over those joint-slider drags, radians |
 //! | `rating_ms` | 1..k | ms from correction k's commit to its ratings |
+//! | `frame_ms` | 1..k | the median over correction k's drags of ms from the move to the browser presenting the frame that drew its answer (when the page reported it) |
+//! | `preview_live` | 1..k | 1 if the interpretation was drawn while dragging (the protocol's `preview = "live"`), 0 if only once the cup was released |
 //! | `belief:NORM` | 1..k | under an adaptive norm: P(NORM) after correction k (and its query's answer) |
 //! | `chose:NORM` | 1..k | after a query about correction k that showed NORM: 1 if the person chose it, else 0 |
 //! | `statement_1` .. `statement_6` | empty | the statements after the norm (1..scale) |
@@ -31,7 +33,8 @@
 //! and `iteration` empty; a participant who gave no intake (a session of a protocol that asks
 //! none, or from before schema version 4) has none of them.
 //!
-//! Only study sessions are exported; exploration sessions are not part of the study. The
+//! Only study sessions are exported; exploration sessions are not part of the study, nor is
+//! the practice round (its rows stay in the database, marked `blocks.practice`). The
 //! durations and drags are derived from the rows' times ([`crate::study_data::effort`]).
 
 use std::io::Write;
@@ -114,6 +117,15 @@ pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<us
                 emit(Some(k + 1), "drags", e.drags.to_string()).map_err(fail)?;
                 emit(Some(k + 1), "drag_distance_m", e.cup_m.to_string()).map_err(fail)?;
                 emit(Some(k + 1), "drag_distance_rad", e.joints_rad.to_string()).map_err(fail)?;
+                if let Some(ms) = e.frame_ms {
+                    emit(Some(k + 1), "frame_ms", ms.to_string()).map_err(fail)?;
+                }
+                emit(
+                    Some(k + 1),
+                    "preview_live",
+                    u8::from(p.preview_live).to_string(),
+                )
+                .map_err(fail)?;
             }
             for (k, ms) in b.effort.rating_ms.iter().enumerate() {
                 if let Some(ms) = ms {

@@ -127,6 +127,62 @@ impl Default for Explore {
     }
 }
 
+/// The practice round before the parts, as written (`[practice]`): off unless it names a
+/// scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PracticeFile {
+    /// A built-in scene (`practice`) or a scene file; empty: no practice round.
+    pub scene: String,
+    /// The norm the practice interprets corrections with (not analysed; by default one that
+    /// is not compared, so that no method is rehearsed).
+    pub norm: String,
+    /// Corrections at most.
+    pub max_corrections: usize,
+    /// The task, shown throughout the practice.
+    pub task: String,
+    /// Shown when the practice is over, before the first part.
+    pub done: String,
+}
+
+impl Default for PracticeFile {
+    fn default() -> Self {
+        PracticeFile {
+            scene: String::new(),
+            norm: "rbf:3".into(),
+            max_corrections: 2,
+            task: "Practice round: teach the robot to carry the cup close to the table. \
+                   Try dragging the cup, the views and the buttons; this round is not part \
+                   of the study."
+                .into(),
+            done: "The practice is over. The study starts now: the robot, the scene and the \
+                   task change, and the robot forgets what it learned."
+                .into(),
+        }
+    }
+}
+
+/// When the participant sees the extrapolated trajectory of a drag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preview {
+    /// Redrawn while the cup moves (the studio's default).
+    Live,
+    /// Only once the cup is released: a participant cannot steer the interpretation while
+    /// dragging.
+    OnRelease,
+}
+
+impl Preview {
+    /// As written in the protocol and the export.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Preview::Live => "live",
+            Preview::OnRelease => "on-release",
+        }
+    }
+}
+
 /// The protocol as written in TOML.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -147,6 +203,8 @@ struct ProtocolFile {
     text: Texts,
     consent: Consent,
     demographics: Vec<Question>,
+    preview: Preview,
+    practice: PracticeFile,
 }
 
 impl Default for ProtocolFile {
@@ -171,6 +229,8 @@ impl Default for ProtocolFile {
             text: Texts::default(),
             consent: Consent::default(),
             demographics: intake::default_demographics(),
+            preview: Preview::Live,
+            practice: PracticeFile::default(),
         }
     }
 }
@@ -281,8 +341,27 @@ pub struct Protocol {
     pub consent: Consent,
     /// The demographics questions asked after the consent, before the first part.
     pub demographics: Vec<Question>,
+    /// When a drag's extrapolation is shown to study participants.
+    pub preview: Preview,
+    /// The practice round before the parts, if any.
+    pub practice: Option<Practice>,
     /// The TOML this was read from, kept with every session.
     pub source: String,
+}
+
+/// A checked practice round.
+#[derive(Debug, Clone)]
+pub struct Practice {
+    /// Its scene: a built-in name or a scene file.
+    pub scene: String,
+    /// Its norm, with its beta.
+    pub norm: NamedNorm,
+    /// Corrections at most.
+    pub max_corrections: usize,
+    /// The task shown throughout.
+    pub task: String,
+    /// Shown when it is over.
+    pub done: String,
 }
 
 fn bad(file: &str, message: String) -> StudioError {
@@ -444,6 +523,7 @@ impl Protocol {
             }
         }
         intake::check_protocol(&raw.consent, &raw.demographics).map_err(fail)?;
+        let practice = Self::check_practice(&raw.practice, &betas).map_err(fail)?;
         Ok(Protocol {
             name: raw.name,
             waypoints: raw.waypoints,
@@ -460,8 +540,51 @@ impl Protocol {
             text: raw.text,
             consent: raw.consent,
             demographics: raw.demographics,
+            preview: raw.preview,
+            practice,
             source: text.to_string(),
         })
+    }
+
+    /// The practice round, if `[practice]` names a scene.
+    fn check_practice(
+        raw: &PracticeFile,
+        betas: &BTreeMap<String, f64>,
+    ) -> std::result::Result<Option<Practice>, String> {
+        if raw.scene.trim().is_empty() {
+            return Ok(None);
+        }
+        let norm: Norm = raw.norm.parse().map_err(|e| {
+            format!("practice.norm: {e} (the practice takes a fixed norm, not adaptive)")
+        })?;
+        let beta = *betas.get(&raw.norm).ok_or_else(|| {
+            format!(
+                "practice.norm is '{}' but beta has no \"{}\" entry (the learning rate of that norm)",
+                raw.norm, raw.norm
+            )
+        })?;
+        if !(1..=50).contains(&raw.max_corrections) {
+            return Err(format!(
+                "practice.max_corrections is {}, expected 1 to 50",
+                raw.max_corrections
+            ));
+        }
+        for (field, value) in [("practice.task", &raw.task), ("practice.done", &raw.done)] {
+            if value.trim().is_empty() {
+                return Err(format!("{field} is empty, expected the text to show"));
+            }
+        }
+        Ok(Some(Practice {
+            scene: raw.scene.clone(),
+            norm: NamedNorm {
+                name: raw.norm.clone(),
+                interpretation: Interpretation::Fixed(norm),
+                beta,
+            },
+            max_corrections: raw.max_corrections,
+            task: raw.task.clone(),
+            done: raw.done.clone(),
+        }))
     }
 
     /// The text of an instruction.
@@ -617,6 +740,37 @@ mod tests {
             "[text]\nstatements = [\"One.\"]\nreverse = [2]",
             "expected a statement number from 1 to 1",
         );
+    }
+
+    #[test]
+    fn the_practice_round_and_the_preview() {
+        let p = Protocol::paper();
+        assert!(p.practice.is_none(), "the paper has no practice round");
+        assert_eq!(p.preview, Preview::Live);
+        let p = Protocol::from_toml_str(
+            "preview = \"on-release\"\n[practice]\nscene = \"practice\"\n",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(p.preview, Preview::OnRelease);
+        let practice = p.practice.unwrap();
+        assert_eq!(
+            (practice.scene.as_str(), practice.norm.name.as_str()),
+            ("practice", "rbf:3")
+        );
+        assert_eq!((practice.norm.beta, practice.max_corrections), (200.0, 2));
+        let on = "[practice]\nscene = \"practice\"\n";
+        refused(&format!("{on}norm = \"adaptive\""), "practice.norm: ");
+        refused(
+            &format!("{on}norm = \"jerk\""),
+            "practice.norm is 'jerk' but beta has no \"jerk\" entry",
+        );
+        refused(
+            &format!("{on}max_corrections = 0"),
+            "practice.max_corrections is 0",
+        );
+        refused(&format!("{on}done = \" \""), "practice.done is empty");
+        refused("preview = \"later\"", "unknown variant `later`");
     }
 
     #[test]

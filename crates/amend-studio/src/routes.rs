@@ -142,6 +142,7 @@ async fn create(
             &worker.protocol,
             &worker.explore_world,
             &worker.study_worlds,
+            worker.practice_world.as_ref(),
             &worker.store,
         )
     })

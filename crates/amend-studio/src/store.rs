@@ -26,7 +26,7 @@ pub use experimenter::{Event, LatestDrag, Note, NoteKind, Progress, StudySession
 pub use intake::StoredIntake;
 
 /// The schema version this build writes (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = 4;
+pub const SCHEMA_VERSION: i64 = 5;
 
 /// The migrations from version 1: `(version, SQL)`, each taking the schema from the version
 /// before to this one.
@@ -45,7 +45,13 @@ pub const SCHEMA_VERSION: i64 = 4;
 /// Version 4, a participant's whole session: the consent acknowledged and the demographics
 /// answered before the first part (`intake`, one row per session: the consent text as shown,
 /// NULL if the protocol asked none, and the answers as a JSON object by question id).
-pub const MIGRATIONS: [(i64, &str); 3] = [
+///
+/// Version 5, the practice round and what the page presented: a block may be the practice
+/// round (`blocks` `practice` = 1, left out of the export and the analysis) on a scene of its
+/// own (`scene`, `scene_toml`; NULL: the session's scene), and a timing the page measured may
+/// name the preview it drew (`timings` `preview_id`) and when the browser presented that frame
+/// (`presented_ms`: from the same start to the next animation frame after the drawn one).
+pub const MIGRATIONS: [(i64, &str); 4] = [
     (
         2,
         r#"
@@ -102,6 +108,16 @@ CREATE TABLE intake (
     answers    TEXT NOT NULL,
     created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
 );
+"#,
+    ),
+    (
+        5,
+        r#"
+ALTER TABLE blocks ADD COLUMN practice INTEGER NOT NULL DEFAULT 0 CHECK (practice IN (0, 1));
+ALTER TABLE blocks ADD COLUMN scene TEXT;
+ALTER TABLE blocks ADD COLUMN scene_toml TEXT;
+ALTER TABLE timings ADD COLUMN preview_id INTEGER;
+ALTER TABLE timings ADD COLUMN presented_ms REAL;
 "#,
     ),
 ];
@@ -256,8 +272,35 @@ pub struct NewSession<'a> {
     pub truth: Option<&'a [f64]>,
     /// The goal trajectory, if any.
     pub goal: Option<&'a Trajectory>,
-    /// The blocks: norm name, participant-facing label, beta.
-    pub blocks: Vec<(&'a str, &'a str, f64)>,
+    /// The blocks, in order.
+    pub blocks: Vec<NewBlock<'a>>,
+}
+
+/// A new session's block.
+#[derive(Debug, Clone)]
+pub struct NewBlock<'a> {
+    /// The norm's name.
+    pub norm: &'a str,
+    /// The participant-facing label.
+    pub label: &'a str,
+    /// beta.
+    pub beta: f64,
+    /// For the practice round, its scene's name and TOML (None: a part of the study, on the
+    /// session's scene).
+    pub practice: Option<(&'a str, &'a str)>,
+}
+
+/// A timing the page measured.
+#[derive(Debug, Clone, Copy)]
+pub struct TimingRow {
+    /// "drag" or "commit".
+    pub kind: &'static str,
+    /// From the move (or Correct) to the frame drawn, ms.
+    pub ms: f64,
+    /// From the same start to the browser's next animation frame after it, ms.
+    pub presented_ms: Option<f64>,
+    /// The preview drawn (drags).
+    pub preview: Option<i64>,
 }
 
 /// A plan to record.
@@ -409,6 +452,8 @@ pub struct StoredBlock {
     pub stopped: bool,
     /// Whether its statements are in.
     pub finished: bool,
+    /// For the practice round, its scene's name and TOML.
+    pub practice: Option<(String, String)>,
 }
 
 /// A stored plan.
@@ -723,10 +768,20 @@ impl Store {
         )
         .map_err(StudioError::db("record a new session"))?;
         let id = tx.last_insert_rowid();
-        for (position, (norm, label, beta)) in new.blocks.iter().enumerate() {
+        for (position, b) in new.blocks.iter().enumerate() {
             tx.execute(
-                "INSERT INTO blocks (session_id, position, norm, label, beta) VALUES (?1, ?2, ?3, ?4, ?5)",
-                params![id, position, norm, label, beta],
+                "INSERT INTO blocks (session_id, position, norm, label, beta, practice, scene, scene_toml)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+                params![
+                    id,
+                    position,
+                    b.norm,
+                    b.label,
+                    b.beta,
+                    b.practice.is_some(),
+                    b.practice.map(|p| p.0),
+                    b.practice.map(|p| p.1),
+                ],
             )
             .map_err(StudioError::db("record a block"))?;
         }
@@ -1004,12 +1059,24 @@ impl Store {
         Self::commit(tx, "statements")
     }
 
+    /// Whether preview `id` is one of `session`'s.
+    pub fn has_preview(&self, session: i64, id: i64) -> Result<bool> {
+        self.conn
+            .query_row(
+                "SELECT EXISTS (SELECT 1 FROM previews WHERE id = ?1 AND session_id = ?2)",
+                params![id, session],
+                |r| r.get(0),
+            )
+            .map_err(StudioError::db("look up a preview"))
+    }
+
     /// Records a latency the page measured.
-    pub fn insert_timing(&mut self, session: i64, kind: &str, ms: f64) -> Result<()> {
+    pub fn insert_timing(&mut self, session: i64, t: &TimingRow) -> Result<()> {
         self.conn
             .execute(
-                "INSERT INTO timings (session_id, kind, ms) VALUES (?1, ?2, ?3)",
-                params![session, kind, ms],
+                "INSERT INTO timings (session_id, kind, ms, presented_ms, preview_id)
+                 VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![session, t.kind, t.ms, t.presented_ms, t.preview],
             )
             .map_err(StudioError::db("record a timing"))?;
         Ok(())
@@ -1071,7 +1138,7 @@ impl Store {
             .conn
             .prepare(
                 "SELECT norm, label, beta, started_at IS NOT NULL, stopped_at IS NOT NULL,
-                        finished_at IS NOT NULL
+                        finished_at IS NOT NULL, practice, scene, scene_toml
                  FROM blocks WHERE session_id = ?1 ORDER BY position",
             )
             .map_err(StudioError::db("load blocks"))?;
@@ -1084,6 +1151,18 @@ impl Store {
                     started: r.get(3)?,
                     stopped: r.get(4)?,
                     finished: r.get(5)?,
+                    practice: match (r.get::<_, bool>(6)?, r.get(7)?, r.get(8)?) {
+                        (false, _, _) => None,
+                        (true, Some(name), Some(toml)) => Some((name, toml)),
+                        // A practice round is always stored with its scene.
+                        (true, _, _) => {
+                            return Err(rusqlite::Error::InvalidColumnType(
+                                7,
+                                "scene of a practice block".into(),
+                                rusqlite::types::Type::Null,
+                            ));
+                        }
+                    },
                 })
             })
             .map_err(StudioError::db("load blocks"))?

@@ -15,7 +15,8 @@ use crate::store::{from_json, open_connection};
 /// One norm's part of one participant's session.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BlockData {
-    /// Presentation position, 0-based.
+    /// Presentation position among the study's parts, 0-based (the practice round, which
+    /// is left out, not counted).
     pub position: usize,
     /// The norm's name.
     pub norm: String,
@@ -86,6 +87,8 @@ pub struct ParticipantData {
     pub scale: u8,
     /// The statements the protocol declares reverse-keyed (1-based).
     pub reverse: Vec<usize>,
+    /// Whether the protocol drew a drag's interpretation while dragging (`preview = "live"`).
+    pub preview_live: bool,
     /// The blocks in presentation order.
     pub blocks: Vec<BlockData>,
     /// The consent and demographics given before the first part, if any were.
@@ -196,22 +199,35 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
         .map_err(StudioError::db("read sessions"))?
         .collect::<rusqlite::Result<Vec<_>>>()
         .map_err(StudioError::db("read sessions"))?;
-    let mut protocols: BTreeMap<String, (usize, u8, Vec<usize>)> = BTreeMap::new();
+    let mut protocols: BTreeMap<String, (usize, u8, Vec<usize>, bool)> = BTreeMap::new();
     let mut out = Vec::new();
     for (id, participant, token, protocol, scene, instruction, cell, toml) in sessions {
-        let (max_corrections, scale, reverse) = match protocols.get(&toml) {
+        let (max_corrections, scale, reverse, preview_live) = match protocols.get(&toml) {
             Some(v) => v.clone(),
             None => {
                 let p = Protocol::from_toml_str(&toml, &format!("stored with session {token}"))?;
-                let v = (p.max_corrections, p.scale, p.text.reverse.clone());
+                let v = (
+                    p.max_corrections,
+                    p.scale,
+                    p.text.reverse.clone(),
+                    p.preview == crate::protocol::Preview::Live,
+                );
                 protocols.insert(toml.clone(), v.clone());
                 v
             }
         };
+        // The practice round is not analysed: its rows are passed over, and the parts are
+        // numbered from 0 without it.
+        let practice: Vec<i64> = query(
+            conn,
+            "SELECT position FROM blocks WHERE session_id = ?1 AND practice = 1",
+            id,
+            |r| r.get(0),
+        )?;
         let mut blocks: Vec<BlockData> = query(
             conn,
             "SELECT position, norm, label, COALESCE(stop_reason, ''), finished_at IS NOT NULL
-             FROM blocks WHERE session_id = ?1 ORDER BY position",
+             FROM blocks WHERE session_id = ?1 AND practice = 0 ORDER BY position",
             id,
             |r| {
                 Ok(BlockData {
@@ -280,10 +296,15 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
             id,
             |r| Ok((r.get(0)?, r.get(1)?)),
         )?;
-        let block_at = |blocks: &mut Vec<BlockData>, k: i64| -> Result<usize> {
+        // The index of block `k` among `blocks`, None for the practice round's rows.
+        let block_at = |blocks: &mut Vec<BlockData>, k: i64| -> Result<Option<usize>> {
+            if practice.contains(&k) {
+                return Ok(None);
+            }
             blocks
                 .iter()
                 .position(|b| b.position as i64 == k)
+                .map(Some)
                 .ok_or_else(|| {
                     StudioError::Corrupt(format!(
                         "session {token}: rows of block {k}, which does not exist"
@@ -291,13 +312,17 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
                 })
         };
         for (k, cost, true_cost, error) in plans {
-            let b = block_at(&mut blocks, k)?;
+            let Some(b) = block_at(&mut blocks, k)? else {
+                continue;
+            };
             blocks[b].costs.push(cost);
             blocks[b].true_costs.push(true_cost);
             blocks[b].weight_errors.push(error);
         }
         for (k, iteration, waypoint, candidates, probabilities) in corrections {
-            let b = block_at(&mut blocks, k)?;
+            let Some(b) = block_at(&mut blocks, k)? else {
+                continue;
+            };
             blocks[b].waypoints.push(waypoint as usize);
             if let (Some(candidates), Some(probabilities)) = (candidates, probabilities) {
                 let names: Vec<String> = from_json(&candidates, "corrections.candidates")?;
@@ -322,7 +347,9 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
         }
         for (k, iteration, first, second, choice, _) in queries {
             let Some(choice) = choice else { continue };
-            let b = block_at(&mut blocks, k)?;
+            let Some(b) = block_at(&mut blocks, k)? else {
+                continue;
+            };
             blocks[b].answers.push(Answer {
                 correction: iteration as usize + 1,
                 shown: [first, second],
@@ -330,12 +357,19 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
             });
         }
         for (k, corrected, planned) in ratings {
-            let b = block_at(&mut blocks, k)?;
+            let Some(b) = block_at(&mut blocks, k)? else {
+                continue;
+            };
             blocks[b].ratings.push((corrected, planned));
         }
         for (k, rating) in statements {
-            let b = block_at(&mut blocks, k)?;
+            let Some(b) = block_at(&mut blocks, k)? else {
+                continue;
+            };
             blocks[b].statements.push(rating);
+        }
+        for (k, b) in blocks.iter_mut().enumerate() {
+            b.position = k;
         }
         let intake = load_intake(conn, id, &token)?;
         out.push(ParticipantData {
@@ -348,6 +382,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
             max_corrections,
             scale,
             reverse,
+            preview_live,
             blocks,
             intake,
         });

@@ -824,10 +824,11 @@ fn version_2_schema() -> Vec<String> {
     schema_of(&conn)
 }
 
-/// Takes the studio's database back to version 2 (what versions 4 and 3 added, removed),
+/// Takes the studio's database back to version 2 (what versions 5, 4 and 3 added, removed),
 /// checked against the version-2 schema built from scratch.
 fn back_to_version_2(dir: &TempDir) {
     let conn = database(dir);
+    conn.execute_batch(common::UNDO_VERSION_5).unwrap();
     conn.execute_batch(
         "DROP TABLE intake;
          DROP TABLE notes;
@@ -885,7 +886,7 @@ async fn a_version_2_database_is_migrated() {
         .query_row("PRAGMA user_version", [], |r| r.get(0))
         .unwrap();
     assert_eq!(version, SCHEMA_VERSION);
-    assert_eq!(SCHEMA_VERSION, 4);
+    assert_eq!(SCHEMA_VERSION, 5);
     assert!(has_index(&dir, "sessions_participant_nocase"));
     assert!(
         has_index(&dir, "sessions_participant"),
@@ -900,7 +901,7 @@ async fn a_version_2_database_is_migrated() {
                 .map_or(r.clone(), str::to_string)
         })
         .collect();
-    assert_eq!(migrated, rows);
+    assert_eq!(migrated, common::with_version_5_columns(rows));
     let view = server
         .ok("GET", &format!("/api/sessions/{token}"), None)
         .await;

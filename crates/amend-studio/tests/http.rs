@@ -1424,8 +1424,9 @@ async fn a_version_1_database_is_migrated() {
             Some(json!({"waypoint": 4, "q": q, "norm": "velocity"})),
         )
         .await;
-    // Back to version 1: what versions 4, 3 and 2 added, removed.
+    // Back to version 1: what versions 5, 4, 3 and 2 added, removed.
     let conn = database(&studio);
+    conn.execute_batch(common::UNDO_VERSION_5).unwrap();
     conn.execute_batch(
         "DROP TABLE intake;
          DROP TABLE notes;

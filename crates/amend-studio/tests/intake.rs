@@ -1,106 +1,21 @@
 //! Consent and demographics over a real socket: the questions in the view while pending, every
 //! bad answer refused 400 naming the field with nothing written, the good one stored once (409
-//! after), kept across a restart and exported; and a version-3 database migrated to version 4
+//! after), kept across a restart and exported; and a version-3 database migrated to version 5
 //! with its rows unchanged.
 
 mod common;
 
-use std::net::SocketAddr;
-
+use amend_studio::Protocol;
 use amend_studio::store::{CASE_INSENSITIVE_LABELS, MIGRATIONS, SCHEMA, SCHEMA_VERSION};
-use amend_studio::{Access, App, Protocol, StudioConfig, StudioError};
+use common::Server;
 use serde_json::{Value, json};
 use tempfile::TempDir;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::net::{TcpListener, TcpStream};
-use tokio::sync::oneshot;
 
 /// The paper's consent and questions (the defaults), on a short study.
 const PROTOCOL: &str = "waypoints = 11\nmax_corrections = 2\n";
 
-/// A studio serving `dir`'s database on a loopback socket until dropped.
-struct Server {
-    address: SocketAddr,
-    _stop: oneshot::Sender<()>,
-    task: tokio::task::JoinHandle<Result<(), StudioError>>,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        self.task.abort();
-    }
-}
-
 async fn serve(dir: &TempDir) -> Server {
-    let app = App::new(StudioConfig {
-        protocol: Protocol::from_toml_str(PROTOCOL, "test protocol").unwrap(),
-        protocol_dir: None,
-        explore_scene: None,
-        db: dir.path().join("study.sqlite"),
-    })
-    .unwrap();
-    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let address = listener.local_addr().unwrap();
-    let access = Access::for_address(address, None).unwrap();
-    let (stop, stopped) = oneshot::channel::<()>();
-    let task = tokio::spawn(amend_studio::serve_with(listener, app, access, async {
-        let _ = stopped.await;
-    }));
-    Server {
-        address,
-        _stop: stop,
-        task,
-    }
-}
-
-impl Server {
-    /// One request on a fresh connection: the status and the JSON body.
-    async fn call(&self, method: &str, path: &str, body: Option<Value>) -> (u16, Value) {
-        let mut stream = TcpStream::connect(self.address).await.unwrap();
-        let body = body.map(|b| b.to_string()).unwrap_or_default();
-        let head = format!(
-            "{method} {path} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n",
-            self.address,
-            body.len()
-        );
-        stream.write_all(head.as_bytes()).await.unwrap();
-        stream.write_all(body.as_bytes()).await.unwrap();
-        let mut bytes = Vec::new();
-        stream.read_to_end(&mut bytes).await.unwrap();
-        let text = String::from_utf8_lossy(&bytes);
-        let (head, body) = text.split_once("\r\n\r\n").expect("an HTTP answer");
-        assert!(
-            !head.to_ascii_lowercase().contains("chunked"),
-            "a JSON answer has its length: {head}"
-        );
-        let status = head.split(' ').nth(1).unwrap().parse().unwrap();
-        let value = if body.trim().is_empty() {
-            Value::Null
-        } else {
-            serde_json::from_str(body).unwrap()
-        };
-        (status, value)
-    }
-
-    async fn ok(&self, method: &str, path: &str, body: Option<Value>) -> Value {
-        let (status, value) = self.call(method, path, body).await;
-        assert!(
-            (200..300).contains(&status),
-            "{method} {path}: {status} {value}"
-        );
-        value
-    }
-
-    async fn enrol(&self, participant: &str) -> String {
-        let view = self
-            .ok(
-                "POST",
-                "/api/sessions",
-                Some(json!({"mode": "study", "participant": participant})),
-            )
-            .await;
-        view["token"].as_str().unwrap().to_string()
-    }
+    Server::start(dir, PROTOCOL).await
 }
 
 fn database(dir: &TempDir) -> rusqlite::Connection {
@@ -304,9 +219,11 @@ async fn a_version_3_database_is_migrated() {
     let server = serve(&dir).await;
     let token = server.enrol("M1").await;
     drop(server);
-    // Back to version 3: what version 4 added, removed; checked against version 3 built from
-    // scratch (the version-1 tables, migrations 2 and 3, the case-insensitive index).
+    // Back to version 3: what versions 5 and 4 added, removed; checked against version 3
+    // built from scratch (the version-1 tables, migrations 2 and 3, the case-insensitive
+    // index).
     let conn = database(&dir);
+    conn.execute_batch(common::UNDO_VERSION_5).unwrap();
     conn.execute_batch("DROP TABLE intake; PRAGMA user_version = 3;")
         .unwrap();
     let scratch = rusqlite::Connection::open_in_memory().unwrap();
@@ -326,8 +243,12 @@ async fn a_version_3_database_is_migrated() {
     let version: i64 = conn
         .query_row("PRAGMA user_version", [], |r| r.get(0))
         .unwrap();
-    assert_eq!((version, SCHEMA_VERSION), (4, 4));
-    assert_eq!(rows(&conn), before, "every row as it was");
+    assert_eq!((version, SCHEMA_VERSION), (5, 5));
+    assert_eq!(
+        rows(&conn),
+        common::with_version_5_columns(before),
+        "every row as it was, the new columns empty"
+    );
     assert!(intake_rows(&dir).is_empty());
     // The session at its goal is asked, as a new one is.
     let view = server

@@ -177,6 +177,8 @@ fn every_body_of_the_studio_api() {
         &[
             r#"{"kind": "drag", "ms": 12.5}"#,
             r#"{"kind": "commit", "ms": 250}"#,
+            r#"{"kind": "drag", "ms": 12.5, "presented_ms": 30.25}"#,
+            r#"{"kind": "drag", "ms": 12.5, "presented_ms": 30.25, "preview": 1}"#,
         ],
     );
     // The consent and demographics, asked once per session: each seed accepted by a session

@@ -371,19 +371,40 @@ fn the_studio_in_a_real_browser() {
     let study = &result["study"];
     let session = session_id(&db, study["token"].as_str().unwrap());
     check_preview(&db, session, &study["preview"], None, &[]);
+    // The practice round came first (block 0, on its own scene, one correction rated); the
+    // parts follow it.
+    let practice: (i64, String, i64, i64) = db
+        .query_row(
+            "SELECT practice, scene, (SELECT COUNT(*) FROM corrections WHERE session_id = ?1 AND block = 0),
+                    (SELECT COUNT(*) FROM ratings WHERE session_id = ?1 AND block = 0)
+             FROM blocks WHERE session_id = ?1 AND position = 0",
+            [session],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
+        )
+        .unwrap();
+    assert_eq!(practice, (1, "practice".into(), 1, 1));
+    assert_eq!(result["practice"]["token"], study["token"]);
+    let first: i64 = db
+        .query_row(
+            "SELECT min(position) FROM blocks WHERE session_id = ?1 AND practice = 0",
+            [session],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(first, 1, "part 1 is block 1");
     let ratings: (i64, i64) = db
         .query_row(
-            "SELECT corrected, planned FROM ratings WHERE session_id = ?1 AND block = 0 AND iteration = 0",
-            [session],
+            "SELECT corrected, planned FROM ratings WHERE session_id = ?1 AND block = ?2 AND iteration = 0",
+            [session, first],
             |r| Ok((r.get(0)?, r.get(1)?)),
         )
         .unwrap();
     assert_eq!(ratings, (6, 3));
     let mut rows = db
-        .prepare("SELECT rating FROM statements WHERE session_id = ?1 AND block = 0 ORDER BY item")
+        .prepare("SELECT rating FROM statements WHERE session_id = ?1 AND block = ?2 ORDER BY item")
         .unwrap();
     let statements: Vec<i64> = rows
-        .query_map([session], |r| r.get(0))
+        .query_map([session, first], |r| r.get(0))
         .unwrap()
         .map(Result::unwrap)
         .collect();
@@ -392,8 +413,8 @@ fn the_studio_in_a_real_browser() {
     assert_eq!(statements, submitted);
     let reason: Option<String> = db
         .query_row(
-            "SELECT stop_reason FROM blocks WHERE session_id = ?1 AND position = 0",
-            [session],
+            "SELECT stop_reason FROM blocks WHERE session_id = ?1 AND position = ?2",
+            [session, first],
             |r| r.get(0),
         )
         .optional()
@@ -446,8 +467,8 @@ fn the_studio_in_a_real_browser() {
         .query_row(
             "SELECT b.stopped_at > c.created_at FROM blocks b JOIN corrections c
              ON c.session_id = b.session_id AND c.block = b.position
-             WHERE b.session_id = ?1 AND b.position = 0 AND c.iteration = 0",
-            [session],
+             WHERE b.session_id = ?1 AND b.position = ?2 AND c.iteration = 0",
+            [session, first],
             |r| r.get(0),
         )
         .unwrap();
@@ -457,9 +478,9 @@ fn the_studio_in_a_real_browser() {
     );
     let (second_reason, second_corrections): (Option<String>, i64) = db
         .query_row(
-            "SELECT stop_reason, (SELECT COUNT(*) FROM corrections WHERE session_id = ?1 AND block = 1)
-             FROM blocks WHERE session_id = ?1 AND position = 1",
-            [session],
+            "SELECT stop_reason, (SELECT COUNT(*) FROM corrections WHERE session_id = ?1 AND block = ?2)
+             FROM blocks WHERE session_id = ?1 AND position = ?2",
+            [session, first + 1],
             |r| Ok((r.get(0)?, r.get(1)?)),
         )
         .unwrap();
@@ -473,6 +494,45 @@ fn the_studio_in_a_real_browser() {
         .query_row("SELECT COUNT(*) FROM timings", [], |r| r.get(0))
         .unwrap();
     assert!(timings > 0, "the page recorded its latencies");
+    // Every drag's timing names a preview of its own session and a frame presented after it
+    // was drawn; every commit's names none.
+    let (drags, named, presented, commits, bare): (i64, i64, i64, i64, i64) = db
+        .query_row(
+            "SELECT COUNT(*) FILTER (WHERE t.kind = 'drag'),
+                    COUNT(*) FILTER (WHERE t.kind = 'drag' AND p.session_id = t.session_id),
+                    COUNT(*) FILTER (WHERE t.presented_ms >= t.ms),
+                    COUNT(*) FILTER (WHERE t.kind = 'commit'),
+                    COUNT(*) FILTER (WHERE t.kind = 'commit' AND t.preview_id IS NULL)
+             FROM timings t LEFT JOIN previews p ON p.id = t.preview_id",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
+        )
+        .unwrap();
+    assert!(drags > 0 && commits > 0, "{drags} drags, {commits} commits");
+    assert_eq!(
+        (named, presented, bare),
+        (drags, drags + commits, commits),
+        "timings: every drag's names its preview, every frame presented after it was drawn"
+    );
+
+    // On release: the held moves are stored (previewed on the server) like live ones, and the
+    // timing of the last names the preview drawn on release.
+    let release = &result["release"];
+    let release_db = Connection::open_with_flags(
+        release["db"].as_str().unwrap(),
+        OpenFlags::SQLITE_OPEN_READ_ONLY,
+    )
+    .unwrap();
+    let (stored, timed): (i64, i64) = release_db
+        .query_row(
+            "SELECT (SELECT COUNT(*) FROM previews),
+                    (SELECT COUNT(*) FROM timings WHERE preview_id = ?1 AND presented_ms IS NOT NULL)",
+            [release["preview"].as_i64().unwrap()],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    assert!(stored >= 6, "{stored} previews of the held moves");
+    assert_eq!(timed, 1, "the last held move's timing names its preview");
 
     // `amend study export` and `amend study analyze` read the same database.
     let db_path = result["db"].as_str().unwrap();
@@ -500,6 +560,15 @@ fn the_studio_in_a_real_browser() {
         rows.iter().any(|l| l.ends_with(",,stopped_early,1")),
         "{csv}"
     );
+    assert!(
+        !rows.iter().any(|l| l.contains(",rbf:3,")),
+        "the practice round is not exported: {csv}"
+    );
+    assert!(
+        rows.iter().any(|l| l.contains(",1,frame_ms,"))
+            && rows.iter().any(|l| l.ends_with(",1,preview_live,1")),
+        "{csv}"
+    );
     let analyze = Command::new(env!("CARGO_BIN_EXE_amend"))
         .args(["study", "analyze", "--db", db_path])
         .output()
@@ -507,7 +576,7 @@ fn the_studio_in_a_real_browser() {
     assert!(analyze.status.success());
     let text = String::from_utf8(analyze.stdout).unwrap();
     assert!(
-        text.starts_with("1 study participants, 0 finished"),
+        text.starts_with("1 study participants, 1 finished"),
         "{text}"
     );
     assert!(text.contains("rating_corrected"), "{text}");

@@ -767,6 +767,7 @@ mod tests {
                 max_corrections: 3,
                 scale: 7,
                 reverse: Vec::new(),
+                preview_live: true,
                 blocks: vec![b],
                 intake: None,
             }
@@ -837,6 +838,7 @@ mod tests {
             max_corrections: 1,
             scale: 7,
             reverse: Vec::new(),
+            preview_live: true,
             blocks: vec![
                 block("euclidean", &[1.0, e], &[(3, 3)], true),
                 block("velocity", &[1.0, v], &[(5, 5)], finished),

@@ -2,7 +2,7 @@
 //! replan), rate, answer a query, stop, answer the statements. Each checks its request and the
 //! phase first.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use amend_core::{Correction, Goal, Interpreter, Trajectory, extrapolate};
@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::{Mode, Phase, Session, SessionLearner, belief_state, with_store};
 use crate::error::{Result, StudioError};
 use crate::protocol::NamedNorm;
-use crate::store::{CorrectionRow, PlanRow, PreviewRow, QueryRow, Store, StoredQuery};
+use crate::store::{CorrectionRow, PlanRow, PreviewRow, QueryRow, Store, StoredQuery, TimingRow};
 use crate::world::{ArmPose, plan_ms};
 
 /// `POST /api/sessions/{token}/drag`: a waypoint moved, by its cup or by its joints.
@@ -84,6 +84,13 @@ pub struct TimingRequest {
     pub kind: String,
     /// Milliseconds, 0 to 600000.
     pub ms: f64,
+    /// From the same start to the browser's next animation frame after the drawn one: when
+    /// the frame was presented (milliseconds, at least `ms`).
+    #[serde(default)]
+    pub presented_ms: Option<f64>,
+    /// The preview drawn (a drag's answer's `preview`).
+    #[serde(default)]
+    pub preview: Option<i64>,
 }
 
 /// Server-side time of a drag, milliseconds.
@@ -155,10 +162,10 @@ impl Session {
     }
 
     fn check_corrections_left(&self) -> Result<()> {
-        if self.mode == Mode::Study && self.iteration >= self.protocol.max_corrections {
+        if self.mode == Mode::Study && self.iteration >= self.max_corrections() {
             return Err(StudioError::Conflict(format!(
                 "this part already has its {} corrections",
-                self.protocol.max_corrections
+                self.max_corrections()
             )));
         }
         Ok(())
@@ -182,7 +189,9 @@ impl Session {
     /// study (for an adaptive part), the request's `ask` when exploring.
     fn asks(&self, norm: &NamedNorm, asked: Option<bool>) -> Result<bool> {
         match (self.mode, asked) {
-            (Mode::Study, None) => Ok(self.protocol.ask && norm.is_adaptive()),
+            (Mode::Study, None) => {
+                Ok(self.protocol.ask && norm.is_adaptive() && !self.practicing())
+            }
             (Mode::Study, Some(_)) => Err(StudioError::BadRequest(
                 "ask: a study session's queries are set by the protocol; leave it out".into(),
             )),
@@ -208,12 +217,12 @@ impl Session {
         let (q, orientation_kept) = match (&request.cup, &request.q) {
             (Some(cup), None) => {
                 let solution = self
-                    .world
+                    .world()
                     .solve_cup(*cup, self.plan.waypoint(request.waypoint))?;
                 (solution.q, solution.orientation_kept)
             }
             (None, Some(q)) => {
-                self.world.check_configuration(q)?;
+                self.world().check_configuration(q)?;
                 (q.clone(), true)
             }
             _ => {
@@ -230,8 +239,8 @@ impl Session {
         let extrapolate_clock = Instant::now();
         let corrected = self.interpret(request.waypoint, &q, norm)?;
         let extrapolate_ms = ms_since(extrapolate_clock);
-        let tips = self.world.tip_path(&corrected)?;
-        let pose = self.world.pose(&q)?;
+        let tips = self.world().tip_path(&corrected)?;
+        let pose = self.world().pose(&q)?;
         let before_write = ms_since(clock);
         let preview = with_store(store, |s| {
             s.insert_preview(
@@ -275,7 +284,7 @@ impl Session {
         self.expect_phase(Phase::Correct, "correct")?;
         self.check_corrections_left()?;
         self.check_waypoint(request.waypoint)?;
-        self.world.check_configuration(&request.q)?;
+        self.world().check_configuration(&request.q)?;
         let norm = self.norm_for(request.norm.as_deref())?.clone();
         let ask = self.asks(&norm, request.ask)?;
         let mut learner = match self.learner.for_norm(&self.protocol, &norm)? {
@@ -284,7 +293,7 @@ impl Session {
         };
         let correction = Correction::new(request.waypoint, request.q.clone());
         let step = amend_learn::step_interpreted(
-            self.world.task(),
+            self.world().task(),
             &self.plan,
             std::slice::from_ref(&correction),
             &mut learner.interpreter,
@@ -329,7 +338,7 @@ impl Session {
             weights: &step.weights,
             trajectory: &step.plan.trajectory,
             status: &step.plan.status,
-            score: self.world.score(&step.weights, &step.plan.trajectory),
+            score: self.world().score(&step.weights, &step.plan.trajectory),
             ms,
         };
         with_store(store, |s| {
@@ -433,7 +442,7 @@ impl Session {
         self.query = None;
         self.phase = match self.mode {
             Mode::Explore => Phase::Correct,
-            Mode::Study if self.iteration >= self.protocol.max_corrections => Phase::Statements,
+            Mode::Study if self.iteration >= self.max_corrections() => Phase::Statements,
             Mode::Study => Phase::Correct,
         };
         Ok(())
@@ -456,7 +465,7 @@ impl Session {
         self.expect_phase(Phase::Rate, "rate")?;
         self.check_rating("corrected", request.corrected)?;
         self.check_rating("planned", request.planned)?;
-        let done = self.iteration >= self.protocol.max_corrections;
+        let done = self.iteration >= self.max_corrections();
         with_store(store, |s| {
             s.insert_ratings(
                 self.id,
@@ -499,20 +508,32 @@ impl Session {
     }
 
     /// Records the block's statements and moves to the next block (its first plan, with
-    /// w_0 = 0, recorded with them) or ends the session.
+    /// w_0 = 0, recorded with them) or ends the session. The practice round has no statements:
+    /// its `answers` are empty, and they end the practice.
     pub fn answer_statements(
         &mut self,
         request: &StatementsRequest,
         store: &Mutex<Store>,
     ) -> Result<()> {
         self.expect_phase(Phase::Statements, "answer the statements")?;
-        let statements = &self.protocol.text.statements;
+        let statements: &[String] = if self.practicing() {
+            &[]
+        } else {
+            &self.protocol.text.statements
+        };
         if request.answers.len() != statements.len() {
-            return Err(StudioError::BadRequest(format!(
-                "answers has {} ratings, expected {} (one per statement)",
-                request.answers.len(),
-                statements.len()
-            )));
+            return Err(StudioError::BadRequest(if self.practicing() {
+                format!(
+                    "answers has {} ratings, expected none: the practice round has no statements",
+                    request.answers.len()
+                )
+            } else {
+                format!(
+                    "answers has {} ratings, expected {} (one per statement)",
+                    request.answers.len(),
+                    statements.len()
+                )
+            }));
         }
         for (k, &a) in request.answers.iter().enumerate() {
             self.check_rating(&format!("answers[{k}]"), a)?;
@@ -523,21 +544,21 @@ impl Session {
             .zip(request.answers.iter().copied())
             .collect();
         let next = self.block + 1;
-        let zero = vec![0.0; self.weights.len()];
-        let first = if next < self.blocks.len() {
-            Some(self.world.first_plan()?)
-        } else {
-            None
-        };
-        let row = first.as_ref().map(|p| PlanRow {
-            block: next,
-            iteration: 0,
-            weights: &zero,
-            trajectory: &p.trajectory,
-            status: &p.status,
-            score: self.world.score(&zero, &p.trajectory),
-            ms: plan_ms(p),
-        });
+        let next_world = self.blocks.get(next).map(|b| Arc::clone(&b.world));
+        let zero = vec![0.0; next_world.as_ref().map_or(0, |w| w.feature_names().len())];
+        let first = next_world.as_ref().map(|w| w.first_plan()).transpose()?;
+        let row = first
+            .as_ref()
+            .zip(next_world.as_ref())
+            .map(|(p, w)| PlanRow {
+                block: next,
+                iteration: 0,
+                weights: &zero,
+                trajectory: &p.trajectory,
+                status: &p.status,
+                score: w.score(&zero, &p.trajectory),
+                ms: plan_ms(p),
+            });
         let learner = if next < self.blocks.len() {
             Some(SessionLearner::new(
                 &self.protocol,
@@ -568,20 +589,52 @@ impl Session {
 
     /// Records a latency the page measured.
     pub fn record_timing(&self, request: &TimingRequest, store: &Mutex<Store>) -> Result<()> {
-        if !matches!(request.kind.as_str(), "drag" | "commit") {
-            return Err(StudioError::BadRequest(format!(
-                "kind '{}' is unknown, expected 'drag' or 'commit'",
-                request.kind.chars().take(60).collect::<String>()
-            )));
-        }
+        let kind = match request.kind.as_str() {
+            "drag" => "drag",
+            "commit" => "commit",
+            other => {
+                return Err(StudioError::BadRequest(format!(
+                    "kind '{}' is unknown, expected 'drag' or 'commit'",
+                    other.chars().take(60).collect::<String>()
+                )));
+            }
+        };
         if !(request.ms.is_finite() && (0.0..=600_000.0).contains(&request.ms)) {
             return Err(StudioError::BadRequest(format!(
                 "ms is {}, expected a duration from 0 to 600000 milliseconds",
                 request.ms
             )));
         }
+        if let Some(presented) = request.presented_ms
+            && !(presented.is_finite() && (request.ms..=600_000.0).contains(&presented))
+        {
+            return Err(StudioError::BadRequest(format!(
+                "presented_ms is {presented}, expected a duration from ms ({}) to 600000 milliseconds: the frame is presented after it is drawn",
+                request.ms
+            )));
+        }
+        if request.preview.is_some() && kind != "drag" {
+            return Err(StudioError::BadRequest(
+                "preview: only a drag's timing names a preview; leave it out".into(),
+            ));
+        }
         with_store(store, |s| {
-            s.insert_timing(self.id, &request.kind, request.ms)
+            if let Some(id) = request.preview
+                && !s.has_preview(self.id, id)?
+            {
+                return Err(StudioError::BadRequest(format!(
+                    "preview {id} is not one of this session's previews"
+                )));
+            }
+            s.insert_timing(
+                self.id,
+                &TimingRow {
+                    kind,
+                    ms: request.ms,
+                    presented_ms: request.presented_ms,
+                    preview: request.preview,
+                },
+            )
         })
     }
 }

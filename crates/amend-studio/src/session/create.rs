@@ -9,7 +9,7 @@ use super::{Block, Mode, Phase, Session, SessionLearner, with_store};
 use crate::assignment;
 use crate::error::{Result, StudioError};
 use crate::protocol::Protocol;
-use crate::store::{NewSession, PlanRow, Store, TakenLabel};
+use crate::store::{NewBlock, NewSession, PlanRow, Store, TakenLabel};
 use crate::world::{SceneWorld, plan_ms};
 
 /// `POST /api/sessions`.
@@ -76,12 +76,13 @@ fn label(position: usize) -> String {
 impl Session {
     /// Starts a session as `request` asks: `explore` in `explore_world`, or `study` in the
     /// condition the balanced assignment gives the next participant (`study_worlds` are the
-    /// protocol's scenes, in order).
+    /// protocol's scenes, in order; `practice_world` the practice round's, if it has one).
     pub fn create(
         request: &CreateRequest,
         protocol: &Arc<Protocol>,
         explore_world: &Arc<SceneWorld>,
         study_worlds: &[Arc<SceneWorld>],
+        practice_world: Option<&Arc<SceneWorld>>,
         store: &Mutex<Store>,
     ) -> Result<Session> {
         match request.mode.as_str() {
@@ -104,6 +105,7 @@ impl Session {
                 Self::create_study(
                     protocol,
                     study_worlds,
+                    practice_world,
                     check_participant(participant)?,
                     store,
                 )
@@ -124,6 +126,8 @@ impl Session {
         let blocks = vec![Block {
             norm: first,
             label: String::new(),
+            world: Arc::clone(world),
+            practice: false,
         }];
         with_store(store, |s| {
             Self::start_with(Mode::Explore, None, None, protocol, world, blocks, s)
@@ -133,6 +137,7 @@ impl Session {
     fn create_study(
         protocol: &Arc<Protocol>,
         worlds: &[Arc<SceneWorld>],
+        practice_world: Option<&Arc<SceneWorld>>,
         participant: &str,
         store: &Mutex<Store>,
     ) -> Result<Session> {
@@ -142,6 +147,21 @@ impl Session {
                 expected: protocol.scenes.len(),
             });
         }
+        let practice = match (&protocol.practice, practice_world) {
+            (None, _) => None,
+            (Some(practice), Some(world)) => Some(Block {
+                norm: practice.norm.clone(),
+                label: "practice".into(),
+                world: Arc::clone(world),
+                practice: true,
+            }),
+            (Some(practice), None) => {
+                return Err(StudioError::Scene {
+                    name: practice.scene.clone(),
+                    message: "the practice round's scene is not loaded".into(),
+                });
+            }
+        };
         // Assignment and creation under one lock, so that two participants enrolled at once
         // cannot both take the same emptiest cell.
         let mut guard = store.lock().unwrap_or_else(|p| p.into_inner());
@@ -150,16 +170,18 @@ impl Session {
         }
         let counts = guard.cell_counts(&protocol.name)?;
         let condition = assignment::next(protocol, &counts);
-        let blocks = condition
+        let world = &worlds[condition.scene];
+        let parts = condition
             .order
             .iter()
             .enumerate()
             .map(|(position, &k)| Block {
                 norm: protocol.norms[k].clone(),
                 label: label(position),
-            })
-            .collect();
-        let world = &worlds[condition.scene];
+                world: Arc::clone(world),
+                practice: false,
+            });
+        let blocks = practice.into_iter().chain(parts).collect();
         Self::start_with(
             Mode::Study,
             Some(participant),
@@ -171,6 +193,8 @@ impl Session {
         )
     }
 
+    /// Records and starts a session in `world` (its scene) with `blocks`; the first block
+    /// may be the practice round, on a scene of its own.
     fn start_with(
         mode: Mode,
         participant: Option<&str>,
@@ -181,9 +205,10 @@ impl Session {
         store: &mut Store,
     ) -> Result<Session> {
         let token = new_token();
-        let weights = vec![0.0; world.feature_names().len()];
+        let first_world = &blocks[0].world;
+        let weights = vec![0.0; first_world.feature_names().len()];
         let learner = SessionLearner::new(protocol, &blocks[0].norm, &weights)?;
-        let first = world.first_plan()?;
+        let first = first_world.first_plan()?;
         let instruction_text = condition.map(|(i, _)| i.to_string());
         let new = NewSession {
             token: &token,
@@ -198,7 +223,12 @@ impl Session {
             goal: world.goal(),
             blocks: blocks
                 .iter()
-                .map(|b| (b.norm.name.as_str(), b.label.as_str(), b.norm.beta))
+                .map(|b| NewBlock {
+                    norm: &b.norm.name,
+                    label: &b.label,
+                    beta: b.norm.beta,
+                    practice: b.practice.then(|| (b.world.name(), b.world.toml())),
+                })
                 .collect(),
         };
         let row = PlanRow {
@@ -207,7 +237,7 @@ impl Session {
             weights: &weights,
             trajectory: &first.trajectory,
             status: &first.status,
-            score: world.score(&weights, &first.trajectory),
+            score: first_world.score(&weights, &first.trajectory),
             ms: plan_ms(&first),
         };
         let id = store.create_session(&new, &row)?;
@@ -225,7 +255,6 @@ impl Session {
             participant: participant.map(String::from),
             instruction: condition.map(|(i, _)| i),
             protocol: Arc::clone(protocol),
-            world: Arc::clone(world),
             blocks,
             block: 0,
             phase,

@@ -1,10 +1,15 @@
 //! A session: one person's run through the studio, in memory and in the database.
 //!
-//! A study session walks through its blocks (one norm each, in the assigned order):
+//! A study session walks through its blocks (one norm each, in the assigned order), after a
+//! practice block when the protocol has one:
 //!
 //! ```text
 //! goal -> correct -> rate [-> ask] -> correct -> rate [-> ask] ... -> statements -> goal (next norm) ... -> done
 //! ```
+//!
+//! The practice block runs the same way on its own scene, with its own norm and number of
+//! corrections; its `statements` phase asks none (the page shows that the practice is over)
+//! and its rows are marked as practice, left out of the export and the analysis.
 //!
 //! `goal` shows the optimal trajectory; `correct` takes drags and one correction; `rate` takes
 //! the two ratings of that iteration; `ask` (under an adaptive norm, when the protocol asks)
@@ -75,11 +80,15 @@ impl Mode {
     }
 }
 
-/// One norm's part of a session.
+/// One norm's part of a session, or the practice round.
 #[derive(Debug, Clone)]
 struct Block {
     norm: NamedNorm,
     label: String,
+    /// Its scene: the session's, or the practice round's own.
+    world: Arc<SceneWorld>,
+    /// Whether this is the practice round.
+    practice: bool,
 }
 
 /// The session's learner and interpreter, and the norm (by name) and rate they learn at.
@@ -286,7 +295,6 @@ pub struct Session {
     participant: Option<String>,
     instruction: Option<Instruction>,
     protocol: Arc<Protocol>,
-    world: Arc<SceneWorld>,
     blocks: Vec<Block>,
     block: usize,
     phase: Phase,
@@ -324,12 +332,30 @@ impl Session {
         self.phase
     }
 
+    /// The current block's scene.
+    fn world(&self) -> &Arc<SceneWorld> {
+        &self.blocks[self.block].world
+    }
+
+    /// Whether the current block is the practice round.
+    fn practicing(&self) -> bool {
+        self.blocks[self.block].practice
+    }
+
+    /// Corrections allowed in the current block.
+    fn max_corrections(&self) -> usize {
+        match (&self.protocol.practice, self.practicing()) {
+            (Some(practice), true) => practice.max_corrections,
+            _ => self.protocol.max_corrections,
+        }
+    }
+
     /// Rebuilds a session from the database. `protocol` is the session's own (parsed from
-    /// the TOML stored with it) and `world` its scene.
+    /// the TOML stored with it) and `worlds` the scene of each stored block, in order.
     pub fn resume(
         stored: StoredSession,
         protocol: Arc<Protocol>,
-        world: Arc<SceneWorld>,
+        worlds: Vec<Arc<SceneWorld>>,
         store: &Mutex<Store>,
     ) -> Result<Self> {
         let corrupt = |m: String| StudioError::Corrupt(format!("session {}: {m}", stored.token));
@@ -349,13 +375,23 @@ impl Session {
                 .stored_norm(name, beta, explore)
                 .map_err(|e| corrupt(format!("norm '{name}': {e}")))
         };
+        if worlds.len() != stored.blocks.len() {
+            return Err(corrupt(format!(
+                "{} scenes for {} blocks",
+                worlds.len(),
+                stored.blocks.len()
+            )));
+        }
         let blocks = stored
             .blocks
             .iter()
-            .map(|b| {
+            .zip(worlds)
+            .map(|(b, world)| {
                 Ok(Block {
                     norm: norm_named(&b.norm, b.beta)?,
                     label: b.label.clone(),
+                    world,
+                    practice: b.practice.is_some(),
                 })
             })
             .collect::<Result<Vec<_>>>()?;
@@ -397,6 +433,7 @@ impl Session {
             (Mode::Study, Some(_)) if state.stopped => Phase::Statements,
             (Mode::Study, Some(_)) => Phase::Correct,
         };
+        let world = &blocks[block].world;
         if latest.weights.len() != world.feature_names().len() {
             return Err(corrupt(format!(
                 "{} weights for {} features",
@@ -407,7 +444,7 @@ impl Session {
         let learner = SessionLearner::replay(
             &protocol,
             &blocks[block].norm,
-            &world,
+            world,
             &observations,
             norm_named,
         )?;
@@ -426,7 +463,6 @@ impl Session {
             participant: stored.participant,
             instruction,
             protocol,
-            world,
             blocks,
             block,
             phase,

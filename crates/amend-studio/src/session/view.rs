@@ -54,12 +54,18 @@ pub struct QueryView {
 /// The current part of a study.
 #[derive(Debug, Clone, Serialize)]
 pub struct BlockView {
-    /// 0-based position.
+    /// 0-based position among the session's blocks (the practice round, if any, is 0).
     pub position: usize,
-    /// Number of parts.
+    /// Number of blocks.
     pub count: usize,
-    /// The participant-facing name ("A", "B"); empty when exploring.
+    /// The participant-facing name ("A", "B"; "practice"); empty when exploring.
     pub label: String,
+    /// Whether this is the practice round.
+    pub practice: bool,
+    /// The part's number among the study's parts, 1-based (0 in the practice round).
+    pub part: usize,
+    /// Number of the study's parts (the practice round not counted).
+    pub parts: usize,
 }
 
 /// What participants read and rate.
@@ -79,6 +85,8 @@ pub struct TextView {
     pub disagree: String,
     /// Scale anchors.
     pub agree: String,
+    /// Shown when the practice round is over (in its `statements` phase).
+    pub practice_done: Option<String>,
 }
 
 /// `GET /api/sessions/{token}` and the answer to every action but drag.
@@ -126,11 +134,13 @@ pub struct SessionView {
     pub plan_ms: Option<f64>,
     /// The consent and demographics to give before the first part, while they are pending.
     pub intake: Option<crate::intake::IntakeView>,
+    /// When a drag's interpretation is drawn: "live" (while dragging) or "on-release".
+    pub preview: &'static str,
 }
 
 impl Session {
     fn path(&self, xi: &Trajectory) -> Result<PathView> {
-        let poses = self.world.animation(xi, ANIMATION_SUBSTEPS)?;
+        let poses = self.world().animation(xi, ANIMATION_SUBSTEPS)?;
         // Waypoint t is pose t * substeps, so the poses hold the tips already.
         let tips = poses
             .iter()
@@ -150,10 +160,12 @@ impl Session {
         let exploring = self.mode == Mode::Explore;
         let text = &self.protocol.text;
         let block = &self.blocks[self.block];
+        let practice = self.protocol.practice.as_ref().filter(|_| block.practice);
+        let offset = usize::from(self.blocks.first().is_some_and(|b| b.practice));
         let weights = (exploring || self.protocol.show_weights).then(|| WeightsView {
-            names: self.world.feature_names().to_vec(),
+            names: self.world().feature_names().to_vec(),
             values: self.weights.clone(),
-            truth: self.world.truth().map(<[f64]>::to_vec),
+            truth: self.world().truth().map(<[f64]>::to_vec),
             sd: self
                 .learner
                 .learner
@@ -169,24 +181,36 @@ impl Session {
                 position: self.block,
                 count: self.blocks.len(),
                 label: block.label.clone(),
+                practice: block.practice,
+                part: if block.practice {
+                    0
+                } else {
+                    self.block + 1 - offset
+                },
+                parts: self.blocks.len() - offset,
             },
             iteration: self.iteration,
-            max_corrections: (!exploring).then_some(self.protocol.max_corrections),
+            max_corrections: (!exploring).then(|| self.max_corrections()),
             scale: self.protocol.scale,
             text: TextView {
-                task: text.task.clone(),
+                task: practice.map_or(&text.task, |p| &p.task).clone(),
                 goal: text.goal.clone(),
                 instruction: self
                     .instruction
                     .map(|i| self.protocol.instruction_text(i).to_string()),
                 ratings: [text.corrected.clone(), text.planned.clone()],
-                statements: text.statements.clone(),
+                statements: if practice.is_some() {
+                    Vec::new()
+                } else {
+                    text.statements.clone()
+                },
                 disagree: text.disagree.clone(),
                 agree: text.agree.clone(),
+                practice_done: practice.map(|p| p.done.clone()),
             },
-            scene: self.world.geometry().clone(),
+            scene: self.world().geometry().clone(),
             plan: self.path(&self.plan)?,
-            goal: self.world.goal().map(|g| self.path(g)).transpose()?,
+            goal: self.world().goal().map(|g| self.path(g)).transpose()?,
             corrected: self.corrected.as_ref().map(|c| self.path(c)).transpose()?,
             weights,
             belief: self
@@ -216,12 +240,17 @@ impl Session {
                     .collect()
             }),
             score: if exploring {
-                self.world.score(&self.weights, &self.plan)
+                self.world().score(&self.weights, &self.plan)
             } else {
                 None
             },
             plan_ms: None,
             intake: self.pending_intake(),
+            preview: if exploring {
+                "live"
+            } else {
+                self.protocol.preview.as_str()
+            },
         })
     }
 }

@@ -50,9 +50,11 @@ pub struct StudySession {
 pub struct Progress {
     /// The phase, as the participant's page has it.
     pub phase: Phase,
-    /// The current part, 1-based (the last one once done).
+    /// Whether the participant is in the practice round (before the parts).
+    pub practice: bool,
+    /// The current part, 1-based (the last one once done; 0 in the practice round).
     pub part: usize,
-    /// How many parts there are.
+    /// How many parts there are (the practice round not counted).
     pub parts: usize,
     /// Corrections committed in the current part.
     pub corrections: usize,
@@ -119,10 +121,12 @@ pub struct Event {
     /// What: `started`, `part started`, `drag`, `correction`, `ratings`, `query`, `answer`,
     /// `corrections ended`, `statements`, `part finished`, `finished`, or a note's kind.
     pub kind: String,
-    /// The part, 1-based, when the event belongs to one.
+    /// The part, 1-based, when the event belongs to one (0: the practice round).
     pub part: Option<usize>,
     /// The correction, 1-based, when the event belongs to one.
     pub correction: Option<usize>,
+    /// Whether it belongs to the practice round.
+    pub practice: bool,
     /// A few words on it ("waypoint 6", "corrected 6, planned 3").
     pub detail: String,
 }
@@ -130,7 +134,7 @@ pub struct Event {
 /// The participant's latest drag: where they put the cup (or moved the joints) last.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LatestDrag {
-    /// Its part, 1-based.
+    /// Its part, 1-based (0: the practice round).
     pub part: usize,
     /// The correction it would make, 1-based (the plan it corrects has this many before it).
     pub correction: usize,
@@ -163,6 +167,13 @@ struct BlockState {
     started: bool,
     stopped: bool,
     finished: bool,
+    practice: bool,
+}
+
+/// The part number (1-based; 0 for the practice round) of the block at `position` of a
+/// session with `practice` practice blocks (0 or 1, always first).
+fn part_of(position: usize, practice: usize) -> usize {
+    (position + 1).saturating_sub(practice)
 }
 
 const SESSION_COLUMNS: &str = "id, token, COALESCE(participant, ''), protocol, scene, instruction,
@@ -297,7 +308,7 @@ impl Store {
                 .conn
                 .prepare(
                     "SELECT norm, started_at IS NOT NULL, stopped_at IS NOT NULL,
-                            finished_at IS NOT NULL
+                            finished_at IS NOT NULL, practice
                      FROM blocks WHERE session_id = ?1 ORDER BY position",
                 )
                 .map_err(db("a session"))?;
@@ -308,6 +319,7 @@ impl Store {
                         started: b.get(1)?,
                         stopped: b.get(2)?,
                         finished: b.get(3)?,
+                        practice: b.get(4)?,
                     })
                 })
                 .map_err(db("a session"))?
@@ -361,10 +373,12 @@ impl Store {
             )
             .map_err(db("a session's activity"))?;
         let finished = r.finished_at.is_some();
+        let practice = blocks.iter().filter(|b| b.practice).count();
         let progress = Progress {
             phase: phase_of(&blocks, current, awaiting),
-            part: block + 1,
-            parts: blocks.len(),
+            practice: blocks[block].practice,
+            part: part_of(block, practice),
+            parts: blocks.len() - practice,
             corrections: latest as usize,
             finished,
         };
@@ -385,7 +399,11 @@ impl Store {
                 .cell
                 .map(|c| usize::try_from(c).map_err(|_| StudioError::Corrupt(format!("cell {c}"))))
                 .transpose()?,
-            order: blocks.into_iter().map(|b| b.norm).collect(),
+            order: blocks
+                .into_iter()
+                .filter(|b| !b.practice)
+                .map(|b| b.norm)
+                .collect(),
             progress,
             last_activity: last_activity
                 .filter(|a| *a > r.created_at)
@@ -400,17 +418,20 @@ impl Store {
     /// The latest `limit` events of the study session with `token`, newest first.
     pub fn events(&self, token: &str, limit: usize) -> Result<Vec<Event>> {
         let id = self.id_of(token)?;
+        let practice = self.practice_blocks(id)?;
         let mut statement = self
             .conn
             .prepare(EVENTS)
             .map_err(StudioError::db("read a session's events"))?;
         let rows = statement
             .query_map(params![id, limit as i64], |r| {
+                let block = r.get::<_, Option<i64>>(2)?.map(|b| b as usize);
                 Ok(Event {
                     at: r.get(0)?,
                     kind: r.get(1)?,
-                    part: r.get::<_, Option<i64>>(2)?.map(|b| b as usize + 1),
+                    part: block.map(|b| part_of(b, practice)),
                     correction: r.get::<_, Option<i64>>(3)?.map(|i| i as usize),
+                    practice: block.is_some_and(|b| b < practice),
                     detail: r.get(4)?,
                 })
             })
@@ -419,9 +440,22 @@ impl Store {
             .map_err(StudioError::db("read a session's events"))
     }
 
+    /// How many practice blocks the session `id` has (0 or 1, always first).
+    fn practice_blocks(&self, id: i64) -> Result<usize> {
+        self.conn
+            .query_row(
+                "SELECT count(*) FROM blocks WHERE session_id = ?1 AND practice = 1",
+                [id],
+                |r| r.get::<_, i64>(0),
+            )
+            .map(|n| n as usize)
+            .map_err(StudioError::db("count a session's practice rounds"))
+    }
+
     /// The latest drag of the study session with `token`, if it has one.
     pub fn latest_drag(&self, token: &str) -> Result<Option<LatestDrag>> {
         let id = self.id_of(token)?;
+        let practice = self.practice_blocks(id)?;
         let row: Option<(i64, i64, i64, Option<String>, String)> = self
             .conn
             .query_row(
@@ -434,7 +468,7 @@ impl Store {
             .map_err(StudioError::db("read a session's latest drag"))?;
         row.map(|(block, iteration, waypoint, cup, at)| {
             Ok(LatestDrag {
-                part: block as usize + 1,
+                part: part_of(block as usize, practice),
                 correction: iteration as usize + 1,
                 waypoint: waypoint as usize,
                 cup: cup

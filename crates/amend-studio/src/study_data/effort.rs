@@ -15,7 +15,11 @@
 //!   another waypoint than the one before, or from the other source, starts a new path (the
 //!   first move, from the plan's waypoint to the first preview, has no preview before it and
 //!   is not counted);
-//! - a rating's **duration**: from the commit of the correction it rates to the `ratings` row.
+//! - a rating's **duration**: from the commit of the correction it rates to the `ratings` row;
+//! - the **frame time** of its drags: the median over its previews of the time the page
+//!   measured from the move to the browser presenting the frame that drew its answer (the
+//!   first animation frame after the drawn one: `timings.presented_ms`, schema version 5;
+//!   None when the page reported none, as from older databases or scripts).
 
 use rusqlite::{Connection, params};
 
@@ -34,6 +38,23 @@ pub struct CorrectionEffort {
     pub cup_m: f64,
     /// The configuration's path over joint-slider drags, radians.
     pub joints_rad: f64,
+    /// The median over its previews of move-to-presented-frame milliseconds, as the page
+    /// measured them.
+    pub frame_ms: Option<f64>,
+}
+
+/// The median of `values` (None if empty).
+fn median(mut values: Vec<f64>) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    Some(if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        (values[n / 2 - 1] + values[n / 2]) / 2.0
+    })
 }
 
 /// The effort of one part of a session.
@@ -135,6 +156,13 @@ pub fn load(conn: &Connection, session: i64, block: i64) -> Result<BlockEffort> 
         session,
         block,
     )?;
+    let frames: Vec<(i64, f64)> = column(
+        conn,
+        "SELECT p.iteration, t.presented_ms FROM timings t JOIN previews p ON p.id = t.preview_id
+         WHERE p.session_id = ?1 AND p.block = ?2 AND t.presented_ms IS NOT NULL",
+        session,
+        block,
+    )?;
     let at = |rows: &[(i64, i64)], iteration: i64| {
         rows.iter().find(|(i, _)| *i == iteration).map(|(_, t)| *t)
     };
@@ -185,6 +213,13 @@ pub fn load(conn: &Connection, session: i64, block: i64) -> Result<BlockEffort> 
         let mut e = CorrectionEffort {
             ms: ready.map(|r| (commit - r) as f64),
             drags: mine.len(),
+            frame_ms: median(
+                frames
+                    .iter()
+                    .filter(|(i, _)| *i == iteration)
+                    .map(|(_, ms)| *ms)
+                    .collect(),
+            ),
             ..CorrectionEffort::default()
         };
         for pair in mine.windows(2) {
@@ -204,4 +239,16 @@ pub fn load(conn: &Connection, session: i64, block: i64) -> Result<BlockEffort> 
         }
     }
     Ok(effort)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::median;
+
+    #[test]
+    fn the_median_of_odd_and_even_counts() {
+        assert_eq!(median(vec![]), None);
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), Some(2.5));
+    }
 }
