@@ -92,8 +92,62 @@ pub fn plan<P: Problem + ?Sized>(problem: &P, init: &Trajectory, settings: &Sett
         Method::TrustRegionQp => solver::trust_region_qp::solve(problem, &seed, settings),
     };
     let xi = Trajectory::from_flat(n, dof, outcome.x).unwrap_or(seed);
-    dress(outcome.status, xi, outcome.iterations)
+    let solution = dress(outcome.status, xi, outcome.iterations);
+    if settings.polish && settings.method == Method::PenaltyGaussNewton {
+        polish(problem, solution, settings, clock)
+    } else {
+        solution
+    }
 }
+
+/// The polish of a converged penalty plan that the buffer held off an obstacle: the
+/// trust-region QP method (whose l1 penalty on the linearised constraints is exact) run on from
+/// it, in a small trust box, to a tolerance a thousand times tighter; kept if admissible and
+/// cheaper. A plan with no constraint row within the buffer is returned as it is.
+fn polish<P: Problem + ?Sized>(
+    problem: &P,
+    solution: Solution,
+    settings: &Settings,
+    clock: Instant,
+) -> Solution {
+    let held = solution.min_constraint.is_some_and(|g| g < settings.buffer);
+    if !solution.status.is_success() || !held {
+        return solution;
+    }
+    let finish = Settings {
+        method: Method::TrustRegionQp,
+        tolerance: settings.tolerance * 1e-3,
+        trust_box: POLISH_TRUST_BOX,
+        penalty: None,
+        ..settings.clone()
+    };
+    let outcome = solver::trust_region_qp::solve(problem, &solution.trajectory, &finish);
+    let iterations = solution.iterations + outcome.iterations;
+    let (n, dof) = (solution.trajectory.len(), problem.dof());
+    let polished = Trajectory::from_flat(n, dof, outcome.x)
+        .ok()
+        .filter(|_| outcome.status.is_success())
+        .map(|xi| Solution {
+            cost: objective::cost_of(problem, &xi),
+            min_constraint: objective::min_constraint(problem, &xi),
+            status: outcome.status,
+            trajectory: xi,
+            iterations,
+            time: clock.elapsed(),
+        })
+        .filter(|p| {
+            p.min_constraint.is_none_or(|g| g >= -settings.feasibility_tolerance)
+                && p.cost.total < solution.cost.total
+        });
+    polished.unwrap_or(Solution {
+        iterations,
+        time: clock.elapsed(),
+        ..solution
+    })
+}
+
+/// The polish's trust box, radians: it starts at a converged plan, so its steps are small.
+const POLISH_TRUST_BOX: f64 = 0.01;
 
 /// Plans from each seed and keeps the best: the lowest cost among successful plans, or if none
 /// succeeded, the one with the largest smallest constraint value. Iterations and time add up.

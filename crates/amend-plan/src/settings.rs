@@ -51,6 +51,11 @@ pub struct Settings {
     /// A constraint counts as satisfied when g >= -feasibility_tolerance; finite, >= 0.
     /// Default 1e-4.
     pub feasibility_tolerance: f64,
+    /// Penalty method: polish a converged plan that the buffer held off an obstacle with the
+    /// trust-region QP method (exact on the constraints), which brings it to the margin itself:
+    /// a plan up to `buffer` closer to the obstacle and cheaper by what the buffer cost.
+    /// Default false (docs/PLANNER.md, "Precision").
+    pub polish: bool,
     /// QP method: initial half-width of the trust box (radians); finite, > 0. Default 0.1,
     /// TrajOpt's.
     pub trust_box: f64,
@@ -73,6 +78,7 @@ impl Default for Settings {
             max_penalty_increases: 5,
             buffer: 0.005,
             feasibility_tolerance: 1e-4,
+            polish: false,
             trust_box: 0.1,
             trust_shrink: 0.1,
             trust_expand: 1.5,
@@ -81,6 +87,18 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// The precise planner: the default's method, to a tolerance of 1e-6 and polished
+    /// ([`Settings::polish`]). On the benchmark set it ends within 1e-5 relative of a
+    /// converged reference on every problem, where the default ends within 1e-4 on most and
+    /// up to 5e-2 off on one (docs/PLANNER.md, "Precision"; tested).
+    pub fn precise() -> Self {
+        Self {
+            tolerance: 1e-6,
+            polish: true,
+            ..Self::default()
+        }
+    }
+
     /// Checks every field against its range (Clarabel's `settings.validate()`): the first
     /// field out of range is an error naming it, its value and what was expected. The fields
     /// of the QP method are checked whichever method is chosen.

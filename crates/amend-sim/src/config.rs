@@ -157,6 +157,9 @@ pub struct PlannerConfig {
     /// plans with its weights. Default 0, the paper's one-seed planner; `restarts` plans the
     /// learner from the same seeds as xi*.
     pub learner_restarts: usize,
+    /// Plan with the precise planner (`amend_plan::Settings::precise`: tolerance 1e-6 and the
+    /// polish) instead of the default (tolerance 1e-4). Default false.
+    pub precise: bool,
 }
 
 /// The user-study analogue: the two study scenes, each learning run with a simulated user.
@@ -231,6 +234,7 @@ impl Default for PlannerConfig {
             smoothness: 1.0,
             restarts: 6,
             learner_restarts: 0,
+            precise: false,
         }
     }
 }

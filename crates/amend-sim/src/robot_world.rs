@@ -46,6 +46,11 @@ impl RobotWorld {
         let base = Scene::builtin(BASE_SCENE, &robot)?;
         let settings = TaskSettings {
             smoothness: config.planner.smoothness,
+            planner: if config.planner.precise {
+                amend_plan::Settings::precise()
+            } else {
+                amend_plan::Settings::default()
+            },
             ..TaskSettings::default()
         };
         Ok(Self {

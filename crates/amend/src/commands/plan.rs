@@ -53,6 +53,12 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = MethodArg::PenaltyGaussNewton)]
     method: MethodArg,
 
+    /// The precise planner: tolerance 1e-6 instead of 1e-4, and a polish of plans the
+    /// constraint buffer held off an obstacle (within 1e-5 of a converged plan; docs/PLANNER.md,
+    /// "Precision"). Penalty Gauss-Newton only.
+    #[arg(long)]
+    precise: bool,
+
     /// lambda, the weight of the efficiency term (an `efficiency` weight adds to it).
     #[arg(long, default_value_t = 1.0)]
     smoothness: f64,
@@ -92,7 +98,7 @@ enum PlanFormat {
     Csv,
 }
 
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum MethodArg {
     /// Levenberg-Marquardt with a quadratic penalty on band systems (fast; the default).
     PenaltyGaussNewton,
@@ -154,6 +160,12 @@ pub fn run(args: Args) -> Result<()> {
         duration: args.duration,
         ..TaskSettings::default()
     };
+    if args.precise {
+        if args.method != MethodArg::PenaltyGaussNewton {
+            bail!("--precise refines the penalty Gauss-Newton planner; leave out --method trust-region-qp");
+        }
+        settings.planner = amend_plan::Settings::precise();
+    }
     settings.planner.method = match args.method {
         MethodArg::PenaltyGaussNewton => Method::PenaltyGaussNewton,
         MethodArg::TrustRegionQp => Method::TrustRegionQp,

@@ -21,7 +21,8 @@ use crate::timing::{Measurement, measure};
 /// The study task: the JACO2 in scenes/study_wide.toml with its three preferred features
 /// (table, over_table, laptop), planned from the straight line, one thread. Then every problem
 /// of experiments/planning.toml with the default planner (straight line plus three via-point
-/// seeds) under each solver: time, iterations and cost side by side. Takes about 15 seconds.
+/// seeds) under each solver, and the precise planner (`Settings::precise`): time, iterations
+/// and cost side by side. Takes about 20 seconds.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     #[command(flatten)]
@@ -56,17 +57,24 @@ struct Report {
     set: Vec<SetRow>,
 }
 
-fn method_name(m: Method) -> &'static str {
-    match m {
-        Method::PenaltyGaussNewton => "penalty-gauss-newton",
-        Method::TrustRegionQp => "trust-region-qp",
-    }
+/// The planners compared: the two solvers at their defaults, and the precise planner.
+fn planners() -> [(&'static str, Settings); 3] {
+    [
+        ("penalty-gauss-newton", Settings::default()),
+        ("precise", Settings::precise()),
+        (
+            "trust-region-qp",
+            Settings {
+                method: Method::TrustRegionQp,
+                ..Settings::default()
+            },
+        ),
+    ]
 }
 
 /// Runs the benchmark.
 pub fn run(args: Args) -> Result<()> {
     let budget = args.timing.budget(1.0)?;
-    let methods = [Method::PenaltyGaussNewton, Method::TrustRegionQp];
 
     let robot = Arc::new(Robot::jaco2());
     let scene = Scene::builtin("study-wide", &robot)?;
@@ -74,17 +82,13 @@ pub fn run(args: Args) -> Result<()> {
     let weights = task.features().weights(scene.preferences())?;
     let problem = task.problem(&weights)?;
     let mut study_task = Vec::new();
-    for method in methods {
-        let settings = Settings {
-            method,
-            ..Settings::default()
-        };
+    for (name, settings) in planners() {
         for n in [11, 21, 41, 81] {
             let init = straight_line(&problem, n)?;
             let once = plan(&problem, &init, &settings);
             let time = measure(budget, || plan(&problem, &init, &settings));
             study_task.push(Growth {
-                method: method_name(method).into(),
+                method: name.into(),
                 waypoints: n,
                 time,
                 iterations: once.iterations,
@@ -100,15 +104,11 @@ pub fn run(args: Args) -> Result<()> {
     for p in &problems {
         let problem = p.task.problem(&p.weights)?;
         let seeds = default_seeds(&problem, WAYPOINTS)?;
-        for method in methods {
-            let settings = Settings {
-                method,
-                ..Settings::default()
-            };
+        for (name, settings) in planners() {
             let solution = plan_multistart(&problem, &seeds, &settings).expect("seeds");
             set.push(SetRow {
                 problem: p.label.clone(),
-                method: method_name(method).into(),
+                method: name.into(),
                 milliseconds: solution.time.as_secs_f64() * 1e3,
                 iterations: solution.iterations,
                 cost: solution.cost.total,
@@ -152,14 +152,15 @@ pub fn run(args: Args) -> Result<()> {
         amend_plan::DEFAULT_RESTARTS
     ));
     let (mut faster, mut cheaper, mut costlier) = (0, 0, 0);
-    let mut totals = [0.0f64; 2];
-    let mut failures = [0usize; 2];
-    for pair in report.set.chunks(2) {
-        let (a, b) = (&pair[0], &pair[1]);
-        totals[0] += a.milliseconds;
-        totals[1] += b.milliseconds;
-        failures[0] += usize::from(!a.success);
-        failures[1] += usize::from(!b.success);
+    let mut totals = [0.0f64; 3];
+    let mut failures = [0usize; 3];
+    for row in report.set.chunks(3) {
+        for (k, r) in row.iter().enumerate() {
+            totals[k] += r.milliseconds;
+            failures[k] += usize::from(!r.success);
+        }
+        // The default penalty Gauss-Newton against the QP method.
+        let (a, b) = (&row[0], &row[2]);
         if a.milliseconds < b.milliseconds {
             faster += 1;
         }
@@ -170,13 +171,15 @@ pub fn run(args: Args) -> Result<()> {
             costlier += 1;
         }
     }
-    let n = report.set.len() / 2;
+    let n = report.set.len() / 3;
     text.push_str(&format!(
-        "  penalty-gauss-newton: {:.1} ms per problem, {} failures\n  trust-region-qp:      {:.1} ms per problem, {} failures\n  penalty-gauss-newton faster on {faster} of {n}; cheaper by > 0.1% on {cheaper}, costlier by > 0.1% on {costlier}\n",
+        "  penalty-gauss-newton: {:.1} ms per problem, {} failures\n  precise:              {:.1} ms per problem, {} failures\n  trust-region-qp:      {:.1} ms per problem, {} failures\n  penalty-gauss-newton faster than trust-region-qp on {faster} of {n}; cheaper by > 0.1% on {cheaper}, costlier by > 0.1% on {costlier}\n",
         totals[0] / n as f64,
         failures[0],
         totals[1] / n as f64,
-        failures[1]
+        failures[1],
+        totals[2] / n as f64,
+        failures[2]
     ));
     crate::commands::print_all(&text)
 }
