@@ -136,7 +136,8 @@ fn polish<P: Problem + ?Sized>(
             time: clock.elapsed(),
         })
         .filter(|p| {
-            p.min_constraint.is_none_or(|g| g >= -settings.feasibility_tolerance)
+            p.min_constraint
+                .is_none_or(|g| g >= -settings.feasibility_tolerance)
                 && p.cost.total < solution.cost.total
         });
     polished.unwrap_or(Solution {

@@ -46,7 +46,12 @@ fn the_precise_planner_ends_within_1e_5_of_a_converged_plan_on_every_problem() {
         let got = plan_multistart(&problem, &seeds, &precise).unwrap();
         assert!(got.status.is_success(), "{}: {:?}", p.label, got.status);
         let closest = got.min_constraint.unwrap_or(f64::INFINITY);
-        assert!(closest >= -1e-4, "{}: margin violated by {}", p.label, -closest);
+        assert!(
+            closest >= -1e-4,
+            "{}: margin violated by {}",
+            p.label,
+            -closest
+        );
         let best = reference(&problem, &got);
         let gap = (got.cost.total - best.cost.total) / best.cost.total.abs().max(1e-9);
         if gap > GOAL {

@@ -162,7 +162,9 @@ pub fn run(args: Args) -> Result<()> {
     };
     if args.precise {
         if args.method != MethodArg::PenaltyGaussNewton {
-            bail!("--precise refines the penalty Gauss-Newton planner; leave out --method trust-region-qp");
+            bail!(
+                "--precise refines the penalty Gauss-Newton planner; leave out --method trust-region-qp"
+            );
         }
         settings.planner = amend_plan::Settings::precise();
     }
