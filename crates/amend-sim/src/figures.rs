@@ -460,7 +460,18 @@ fn frame<DB: DrawingBackend>(
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(56);
     let (title_area, strip) = top.split_vertically(32);
-    title_area.titled(title, (FAMILY, 17))?;
+    // The heading's size, shrunk until it fits the figure's width (a long caption of what
+    // was clipped would otherwise run off both edges).
+    let (width, _) = title_area.dim_in_pixel();
+    let mut size = 17;
+    while size > 10 {
+        let font: TextStyle = (FAMILY, size).into_text_style(&title_area);
+        if title_area.estimate_text_size(title, &font)?.0 + 16 <= width {
+            break;
+        }
+        size -= 1;
+    }
+    title_area.titled(title, (FAMILY, size))?;
     legend_strip(&strip, entries)?;
     Ok(body)
 }
