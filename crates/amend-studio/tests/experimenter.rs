@@ -12,12 +12,11 @@ use std::net::{IpAddr, SocketAddr, UdpSocket};
 use amend_studio::assignment;
 use amend_studio::routes::experimenter::may_enter;
 use amend_studio::store::{MIGRATIONS, SCHEMA, SCHEMA_VERSION};
-use amend_studio::{Access, AccessToken, App, Protocol, StudioConfig, StudioError};
+use amend_studio::{Access, AccessToken, Protocol};
+use common::{Server, app, send, serve, token_of};
 use serde_json::{Value, json};
 use tempfile::TempDir;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::net::{TcpListener, TcpStream};
-use tokio::sync::oneshot;
+use tokio::net::TcpListener;
 
 /// A short protocol of the paper's design (2 scenes x 2 instructions x 2 orders).
 const PROTOCOL: &str = "waypoints = 11\nmax_corrections = 2\n";
@@ -29,155 +28,13 @@ fn db_path(dir: &TempDir) -> std::path::PathBuf {
     dir.path().join("study.sqlite")
 }
 
-fn app(dir: &TempDir, protocol: &str) -> Result<App, StudioError> {
-    App::new(StudioConfig {
-        protocol: Protocol::from_toml_str(protocol, "test protocol").unwrap(),
-        protocol_dir: None,
-        explore_scene: None,
-        db: db_path(dir),
-    })
-}
-
-/// A studio serving on a real socket until dropped.
-struct Server {
-    address: SocketAddr,
-    stop: Option<oneshot::Sender<()>>,
-    task: Option<tokio::task::JoinHandle<Result<(), StudioError>>>,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        if let Some(stop) = self.stop.take() {
-            let _ = stop.send(());
-        }
-        if let Some(task) = self.task.take() {
-            task.abort();
-        }
-    }
-}
-
-/// Serves `app` on `listener` under `access`.
-fn serve(listener: TcpListener, app: App, access: Access) -> Server {
-    let address = listener.local_addr().unwrap();
-    let (stop, stopped) = oneshot::channel::<()>();
-    let task = tokio::spawn(amend_studio::serve_with(listener, app, access, async {
-        let _ = stopped.await;
-    }));
-    Server {
-        address,
-        stop: Some(stop),
-        task: Some(task),
-    }
-}
-
 /// A loopback studio on `dir`'s database, as `amend studio` serves it by default.
 async fn loopback(dir: &TempDir, protocol: &str) -> Server {
-    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let access = Access::for_address(listener.local_addr().unwrap(), None).unwrap();
-    serve(listener, app(dir, protocol).unwrap(), access)
+    Server::start(dir, protocol).await
 }
 
-/// One HTTP/1.1 request on a fresh connection to `to` (the `Host` the server's address):
-/// the status and the JSON body (Null if none).
-async fn send(
-    to: SocketAddr,
-    method: &str,
-    path: &str,
-    body: Option<Value>,
-    bearer: Option<&str>,
-) -> (u16, Value) {
-    let mut stream = TcpStream::connect(to).await.unwrap();
-    let body = body.map(|b| b.to_string()).unwrap_or_default();
-    let mut head = format!("{method} {path} HTTP/1.1\r\nHost: {to}\r\nConnection: close\r\n");
-    if let Some(token) = bearer {
-        head.push_str(&format!("Authorization: Bearer {token}\r\n"));
-    }
-    if method == "POST" {
-        head.push_str(&format!(
-            "Content-Type: application/json\r\nContent-Length: {}\r\n",
-            body.len()
-        ));
-    }
-    head.push_str("\r\n");
-    stream.write_all(head.as_bytes()).await.unwrap();
-    let _ = stream.write_all(body.as_bytes()).await;
-    let mut bytes = Vec::new();
-    let _ = stream.read_to_end(&mut bytes).await;
-    let text = String::from_utf8_lossy(&bytes);
-    let (head, body) = text.split_once("\r\n\r\n").expect("an HTTP answer");
-    let status = head
-        .split(' ')
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .expect("a status");
-    let body = if head
-        .to_ascii_lowercase()
-        .contains("transfer-encoding: chunked")
-    {
-        let mut rest = body;
-        let mut out = String::new();
-        while let Some((size, after)) = rest.split_once("\r\n") {
-            let size = usize::from_str_radix(size.trim(), 16).unwrap_or(0);
-            if size == 0 {
-                break;
-            }
-            out.push_str(&after[..size]);
-            rest = &after[size + 2..];
-        }
-        out
-    } else {
-        body.to_string()
-    };
-    let value = if body.trim().is_empty() {
-        Value::Null
-    } else {
-        serde_json::from_str(&body).unwrap_or_else(|_| panic!("not JSON from {path}: {body}"))
-    };
-    (status, value)
-}
-
+/// The experimenter's two views of the study.
 impl Server {
-    async fn call(&self, method: &str, path: &str, body: Option<Value>) -> (u16, Value) {
-        send(self.address, method, path, body, None).await
-    }
-
-    async fn ok(&self, method: &str, path: &str, body: Option<Value>) -> Value {
-        let (status, value) = self.call(method, path, body).await;
-        assert!(
-            (200..300).contains(&status),
-            "{method} {path}: {status} {value}"
-        );
-        value
-    }
-
-    /// Asserts `status` and a JSON error containing `needle`; returns the message.
-    async fn refused(
-        &self,
-        method: &str,
-        path: &str,
-        body: Option<Value>,
-        status: u16,
-        needle: &str,
-    ) -> String {
-        let (got, value) = self.call(method, path, body).await;
-        let message = value["error"].as_str().unwrap_or_default().to_string();
-        assert_eq!(got, status, "{method} {path}: {value}");
-        assert!(message.contains(needle), "{message:?} lacks {needle:?}");
-        message
-    }
-
-    async fn enrol(&self, participant: &str) -> Value {
-        let (status, view) = self
-            .call(
-                "POST",
-                "/api/sessions",
-                Some(json!({"mode": "study", "participant": participant})),
-            )
-            .await;
-        assert_eq!(status, 201, "{participant}: {view}");
-        view
-    }
-
     async fn overview(&self) -> Value {
         self.ok("GET", "/api/experimenter/study", None).await
     }
@@ -186,10 +43,6 @@ impl Server {
         self.ok("GET", &format!("/api/experimenter/sessions/{token}"), None)
             .await
     }
-}
-
-fn token_of(view: &Value) -> String {
-    view["token"].as_str().unwrap().to_string()
 }
 
 fn database(dir: &TempDir) -> rusqlite::Connection {

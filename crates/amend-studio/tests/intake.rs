@@ -7,7 +7,7 @@ mod common;
 
 use amend_studio::Protocol;
 use amend_studio::store::{CASE_INSENSITIVE_LABELS, MIGRATIONS, SCHEMA, SCHEMA_VERSION};
-use common::Server;
+use common::{Server, token_of};
 use serde_json::{Value, json};
 use tempfile::TempDir;
 
@@ -36,7 +36,7 @@ fn intake_rows(dir: &TempDir) -> Vec<(i64, Option<String>, String)> {
 async fn consent_and_demographics_are_checked_stored_once_and_exported() {
     let dir = TempDir::new().unwrap();
     let server = serve(&dir).await;
-    let token = server.enrol("P1").await;
+    let token = token_of(&server.enrol("P1").await);
     let path = format!("/api/sessions/{token}/intake");
     let protocol = Protocol::from_toml_str(PROTOCOL, "test").unwrap();
     // Pending: the protocol's consent and questions in the view, at the first part's goal.
@@ -136,7 +136,7 @@ async fn consent_and_demographics_are_checked_stored_once_and_exported() {
     assert_eq!(intake_rows(&dir), rows);
 
     // Not asked once the first part has begun, nor when exploring.
-    let late = server.enrol("P2").await;
+    let late = token_of(&server.enrol("P2").await);
     server
         .ok("POST", &format!("/api/sessions/{late}/begin"), None)
         .await;
@@ -217,7 +217,7 @@ fn rows(conn: &rusqlite::Connection) -> Vec<String> {
 async fn a_version_3_database_is_migrated() {
     let dir = TempDir::new().unwrap();
     let server = serve(&dir).await;
-    let token = server.enrol("M1").await;
+    let token = token_of(&server.enrol("M1").await);
     drop(server);
     // Back to version 3: what versions 5 and 4 added, removed; checked against version 3
     // built from scratch (the version-1 tables, migrations 2 and 3, the case-insensitive

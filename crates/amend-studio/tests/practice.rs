@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::Server;
+use common::{Server, token_of};
 use serde_json::{Value, json};
 use tempfile::TempDir;
 
@@ -44,7 +44,7 @@ fn rows(dir: &TempDir, sql: &str) -> Vec<Vec<rusqlite::types::Value>> {
 async fn the_practice_round_comes_first_and_is_not_analysed() {
     let dir = TempDir::new().unwrap();
     let server = Server::start(&dir, PROTOCOL).await;
-    let token = server.enrol("P1").await;
+    let token = token_of(&server.enrol("P1").await);
     let at = |action: &str| format!("/api/sessions/{token}/{action}");
     let view = server
         .ok("GET", &format!("/api/sessions/{token}"), None)
@@ -232,8 +232,8 @@ async fn the_practice_round_comes_first_and_is_not_analysed() {
 async fn bad_frame_timings_are_refused_and_nothing_is_written() {
     let dir = TempDir::new().unwrap();
     let server = Server::start(&dir, PROTOCOL).await;
-    let token = server.enrol("P1").await;
-    let other = server.enrol("P2").await;
+    let token = token_of(&server.enrol("P1").await);
+    let other = token_of(&server.enrol("P2").await);
     let at = |token: &str, action: &str| format!("/api/sessions/{token}/{action}");
     let view = server
         .ok("GET", &format!("/api/sessions/{token}"), None)

@@ -56,76 +56,139 @@ pub fn with_version_5_columns(rows: Vec<String>) -> Vec<String> {
         .collect()
 }
 
-/// A studio in this process, serving a temporary directory's `study.sqlite` on a loopback
-/// socket until dropped; requests go over a real socket, one connection each.
+/// A studio in this process, serving on a real socket until dropped; requests go over the
+/// socket, one connection each.
 pub struct Server {
-    address: std::net::SocketAddr,
-    _stop: tokio::sync::oneshot::Sender<()>,
-    task: tokio::task::JoinHandle<Result<(), amend_studio::StudioError>>,
+    pub address: std::net::SocketAddr,
+    stop: Option<tokio::sync::oneshot::Sender<()>>,
+    task: Option<tokio::task::JoinHandle<Result<(), amend_studio::StudioError>>>,
 }
 
 impl Drop for Server {
     fn drop(&mut self) {
-        self.task.abort();
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+        if let Some(task) = self.task.take() {
+            task.abort();
+        }
     }
 }
 
+/// Serves `app` on `listener` under `access`.
+pub fn serve(
+    listener: tokio::net::TcpListener,
+    app: amend_studio::App,
+    access: amend_studio::Access,
+) -> Server {
+    let address = listener.local_addr().unwrap();
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let task = tokio::spawn(amend_studio::serve_with(listener, app, access, async {
+        let _ = stopped.await;
+    }));
+    Server {
+        address,
+        stop: Some(stop),
+        task: Some(task),
+    }
+}
+
+/// One HTTP/1.1 request on a fresh connection to `to` (the `Host` the server's address), with
+/// the access code as a bearer token if given: the status and the JSON body (Null if none).
+pub async fn send(
+    to: std::net::SocketAddr,
+    method: &str,
+    path: &str,
+    body: Option<serde_json::Value>,
+    bearer: Option<&str>,
+) -> (u16, serde_json::Value) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut stream = tokio::net::TcpStream::connect(to).await.unwrap();
+    let body = body.map(|b| b.to_string()).unwrap_or_default();
+    let mut head = format!("{method} {path} HTTP/1.1\r\nHost: {to}\r\nConnection: close\r\n");
+    if let Some(token) = bearer {
+        head.push_str(&format!("Authorization: Bearer {token}\r\n"));
+    }
+    if method == "POST" {
+        head.push_str(&format!(
+            "Content-Type: application/json\r\nContent-Length: {}\r\n",
+            body.len()
+        ));
+    }
+    head.push_str("\r\n");
+    stream.write_all(head.as_bytes()).await.unwrap();
+    let _ = stream.write_all(body.as_bytes()).await;
+    let mut bytes = Vec::new();
+    let _ = stream.read_to_end(&mut bytes).await;
+    let text = String::from_utf8_lossy(&bytes);
+    let (head, body) = text.split_once("\r\n\r\n").expect("an HTTP answer");
+    let status = head
+        .split(' ')
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .expect("a status");
+    let body = if head
+        .to_ascii_lowercase()
+        .contains("transfer-encoding: chunked")
+    {
+        let mut rest = body;
+        let mut out = String::new();
+        while let Some((size, after)) = rest.split_once("\r\n") {
+            let size = usize::from_str_radix(size.trim(), 16).unwrap_or(0);
+            if size == 0 {
+                break;
+            }
+            out.push_str(&after[..size]);
+            rest = &after[size + 2..];
+        }
+        out
+    } else {
+        body.to_string()
+    };
+    let value = if body.trim().is_empty() {
+        serde_json::Value::Null
+    } else {
+        serde_json::from_str(&body).unwrap_or_else(|_| panic!("not JSON from {path}: {body}"))
+    };
+    (status, value)
+}
+
+/// The app for `dir`'s `study.sqlite` under the protocol `protocol` (TOML).
+pub fn app(
+    dir: &tempfile::TempDir,
+    protocol: &str,
+) -> Result<amend_studio::App, amend_studio::StudioError> {
+    amend_studio::App::new(amend_studio::StudioConfig {
+        protocol: amend_studio::Protocol::from_toml_str(protocol, "test protocol").unwrap(),
+        protocol_dir: None,
+        explore_scene: None,
+        db: dir.path().join("study.sqlite"),
+    })
+}
+
+/// A new session's token.
+pub fn token_of(view: &serde_json::Value) -> String {
+    view["token"].as_str().unwrap().to_string()
+}
+
 impl Server {
-    /// Serves `dir`'s `study.sqlite` under the protocol `protocol` (TOML).
+    /// A loopback studio on `dir`'s `study.sqlite` under `protocol`, as `amend studio` serves
+    /// it by default.
     pub async fn start(dir: &tempfile::TempDir, protocol: &str) -> Server {
-        let app = amend_studio::App::new(amend_studio::StudioConfig {
-            protocol: amend_studio::Protocol::from_toml_str(protocol, "test protocol").unwrap(),
-            protocol_dir: None,
-            explore_scene: None,
-            db: dir.path().join("study.sqlite"),
-        })
-        .unwrap();
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let address = listener.local_addr().unwrap();
         let access = amend_studio::Access::for_address(address, None).unwrap();
-        let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-        let task = tokio::spawn(amend_studio::serve_with(listener, app, access, async {
-            let _ = stopped.await;
-        }));
-        Server {
-            address,
-            _stop: stop,
-            task,
-        }
+        serve(listener, app(dir, protocol).unwrap(), access)
     }
 
-    /// One request on a fresh connection: the status and the JSON body.
+    /// One request: the status and the JSON body.
     pub async fn call(
         &self,
         method: &str,
         path: &str,
         body: Option<serde_json::Value>,
     ) -> (u16, serde_json::Value) {
-        use tokio::io::{AsyncReadExt, AsyncWriteExt};
-        let mut stream = tokio::net::TcpStream::connect(self.address).await.unwrap();
-        let body = body.map(|b| b.to_string()).unwrap_or_default();
-        let head = format!(
-            "{method} {path} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n",
-            self.address,
-            body.len()
-        );
-        stream.write_all(head.as_bytes()).await.unwrap();
-        stream.write_all(body.as_bytes()).await.unwrap();
-        let mut bytes = Vec::new();
-        stream.read_to_end(&mut bytes).await.unwrap();
-        let text = String::from_utf8_lossy(&bytes);
-        let (head, body) = text.split_once("\r\n\r\n").expect("an HTTP answer");
-        assert!(
-            !head.to_ascii_lowercase().contains("chunked"),
-            "a JSON answer has its length: {head}"
-        );
-        let status = head.split(' ').nth(1).unwrap().parse().unwrap();
-        let value = if body.trim().is_empty() {
-            serde_json::Value::Null
-        } else {
-            serde_json::from_str(body).unwrap()
-        };
-        (status, value)
+        send(self.address, method, path, body, None).await
     }
 
     /// A request that must succeed: its JSON answer.
@@ -159,15 +222,16 @@ impl Server {
         message
     }
 
-    /// A new study participant's session token.
-    pub async fn enrol(&self, participant: &str) -> String {
-        let view = self
-            .ok(
+    /// A new study participant's session (201): its view.
+    pub async fn enrol(&self, participant: &str) -> serde_json::Value {
+        let (status, view) = self
+            .call(
                 "POST",
                 "/api/sessions",
                 Some(serde_json::json!({"mode": "study", "participant": participant})),
             )
             .await;
-        view["token"].as_str().unwrap().to_string()
+        assert_eq!(status, 201, "{participant}: {view}");
+        view
     }
 }
