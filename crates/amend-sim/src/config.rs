@@ -110,8 +110,9 @@ pub struct TuningConfig {
     /// Grid points. Default 11 (half a decade apart).
     pub beta_count: usize,
     /// Where one beta holds: `shared` (one per learner and norm across all cells, the paper's
-    /// wording and the default) or `cell` (one per learner, norm and (types, instances, hidden)
-    /// cell, tuned on that cell's tuning environments).
+    /// wording and the default), `cell` (one per learner, norm and (types, instances, hidden)
+    /// cell, tuned on that cell's tuning environments) or `environment` (an oracle: each run's
+    /// best beta on its own evaluation environment, an upper bound of what tuning can do).
     pub scope: TuningScope,
     /// How a beta is scored on the tuning environments: `mean` (the mean over environments of
     /// each run's mean normalised cost over iterations 1..N, the default), `median` (their
@@ -129,6 +130,11 @@ pub enum TuningScope {
     Shared,
     /// One beta per learner, norm and cell.
     Cell,
+    /// An oracle, the upper bound of any tuning: every run of the random environments tries
+    /// every beta of the grid on its own environment and keeps the one with the lowest score
+    /// there (the smaller on a tie), so nothing is tuned beforehand. The study analogue is
+    /// tuned as with `shared`.
+    Environment,
 }
 
 /// How the tuning scores a beta.

@@ -319,6 +319,15 @@ fn rows_of(key: &UnitKey, beta: f64, records: &[IterationRecord]) -> Vec<ResultR
         .collect()
 }
 
+/// A run's score as the tuning counts it: the mean normalised cost over iterations 1..=N,
+/// each clipped to [0, 1] first under `clipped-mean`.
+fn run_score(records: &[IterationRecord], criterion: TuningCriterion) -> f64 {
+    let clip = criterion == TuningCriterion::ClippedMean;
+    let cost = |c: f64| if clip { c.clamp(0.0, 1.0) } else { c };
+    let after = &records[1..];
+    after.iter().map(|r| cost(r.normalized_cost)).sum::<f64>() / after.len() as f64
+}
+
 /// What every tuning run of one environment shares.
 struct Grid<'a> {
     experiment: &'a str,
@@ -462,7 +471,9 @@ pub fn tune<W: World>(
     let clock = Instant::now();
     let betas = config.tuning.betas();
     let mut environments = Vec::new();
-    for &k in &config.types {
+    // The oracle tunes each run on its own environment, during the evaluation.
+    let oracle = config.tuning.scope == TuningScope::Environment;
+    for &k in config.types.iter().filter(|_| !oracle) {
         for &m in &config.instances {
             for &h in &config.hidden {
                 for e in 0..config.tuning.environments {
@@ -621,20 +632,36 @@ pub fn evaluate<W: World>(
                     };
                     for &r in pending {
                         let (norm, learner, model) = &job.runs[r];
-                        let beta = tuning.beta(job, learner, norm)?;
-                        let learning = Learning {
-                            norm: norm.clone(),
-                            candidates: job.candidates.clone(),
-                            learner: learner.clone(),
-                            beta,
-                            user: SimulatedUser {
-                                model: *model,
-                                noise,
-                            },
-                            iterations,
+                        let oracle = config.tuning.scope == TuningScope::Environment
+                            && job.scene.is_none()
+                            && learner.tunes_rate();
+                        let betas = if oracle {
+                            config.tuning.betas()
+                        } else {
+                            vec![tuning.beta(job, learner, norm)?]
                         };
-                        let mut rng = ChaCha8Rng::seed_from_u64(derive(job.seed, "noise", &[]));
-                        let records = run(&task, reference, &learning, &mut rng, &mut Silent)?;
+                        // Every beta with the same noise; the oracle keeps the lowest score.
+                        let mut best: Option<(f64, f64, Vec<IterationRecord>)> = None;
+                        for beta in betas {
+                            let learning = Learning {
+                                norm: norm.clone(),
+                                candidates: job.candidates.clone(),
+                                learner: learner.clone(),
+                                beta,
+                                user: SimulatedUser {
+                                    model: *model,
+                                    noise,
+                                },
+                                iterations,
+                            };
+                            let mut rng = ChaCha8Rng::seed_from_u64(derive(job.seed, "noise", &[]));
+                            let records = run(&task, reference, &learning, &mut rng, &mut Silent)?;
+                            let score = run_score(&records, config.tuning.criterion);
+                            if best.as_ref().is_none_or(|b| score < b.0) {
+                                best = Some((score, beta, records));
+                            }
+                        }
+                        let (_, beta, records) = best.expect("at least one beta");
                         sink(&rows_of(&keys[r], beta, &records))?;
                         progress.advance();
                     }

@@ -590,6 +590,83 @@ fn tuning_per_cell_and_by_other_criteria() {
     }
 }
 
+/// The oracle (`scope = "environment"`): every run of the random environments is the best of
+/// the grid's betas on its own environment: the same rows as the run at that beta alone, and
+/// a score no other beta beats there; nothing is tuned beforehand for them.
+#[test]
+fn the_oracle_keeps_each_runs_best_beta_on_its_own_environment() {
+    use amend_sim::config::TuningScope;
+    let world = ToyWorld { n: 9 };
+    let mut config = tiny_config();
+    config.study.enabled = false;
+    config.tuning.beta_count = 4;
+    config.tuning.beta_max = 1000.0;
+    let betas = config.tuning.betas();
+    let mut oracle = config.clone();
+    oracle.tuning.scope = TuningScope::Environment;
+    let dir = tempfile::tempdir().unwrap();
+    let summary = whole_run(&world, &oracle, dir.path()).unwrap();
+    assert!(summary.tuning.chosen.is_empty() && summary.tuning.per_cell.is_empty());
+    let rows = load_rows(dir.path()).unwrap();
+    // Each beta alone: a grid of one value (the tuning has nothing to choose).
+    let fixed: Vec<Vec<amend_sim::results::ResultRow>> = betas
+        .iter()
+        .map(|&beta| {
+            let mut c = config.clone();
+            (c.tuning.beta_min, c.tuning.beta_max, c.tuning.beta_count) = (beta, beta, 1);
+            let d = tempfile::tempdir().unwrap();
+            whole_run(&world, &c, d.path()).unwrap();
+            load_rows(d.path()).unwrap()
+        })
+        .collect();
+    let unit = |r: &amend_sim::results::ResultRow| {
+        (
+            r.types,
+            r.instances,
+            r.environment,
+            r.norm.clone(),
+            r.learner.clone(),
+        )
+    };
+    let score = |rows: &[amend_sim::results::ResultRow],
+                 key: &(usize, usize, usize, String, String)| {
+        let run: Vec<f64> = rows
+            .iter()
+            .filter(|r| unit(r) == *key && r.iteration > 0)
+            .map(|r| r.normalized_cost)
+            .collect();
+        run.iter().sum::<f64>() / run.len() as f64
+    };
+    let mut chosen = std::collections::BTreeSet::new();
+    for r in rows.iter().filter(|r| r.iteration == 0) {
+        let key = unit(r);
+        let k = betas
+            .iter()
+            .position(|b| *b == r.beta)
+            .expect("a beta of the grid");
+        chosen.insert(k);
+        let mine = score(&rows, &key);
+        assert_eq!(
+            mine,
+            score(&fixed[k], &key),
+            "{key:?}: the run at beta {}",
+            r.beta
+        );
+        for (j, other) in fixed.iter().enumerate() {
+            assert!(
+                mine <= score(other, &key),
+                "{key:?}: beta {} beats the oracle's {}",
+                betas[j],
+                r.beta
+            );
+        }
+    }
+    assert!(
+        chosen.len() >= 2,
+        "the oracle picks different betas in different runs: {chosen:?}"
+    );
+}
+
 /// `adaptive` runs beside the fixed norms: its rows carry a belief over exactly those norms
 /// (summing to 1, its mode the most probable), the fixed norms' rows none; it is tuned like a
 /// norm, and `passive-aggressive` is not tuned at all (beta 1 in every row).
