@@ -169,6 +169,34 @@ impl Trajectory {
         &self.data
     }
 
+    /// The Euclidean (Frobenius) distance to `other`, a trajectory of the same shape: the
+    /// square root of the sum of squared differences of every joint at every waypoint.
+    ///
+    /// ```
+    /// use amend_core::Trajectory;
+    ///
+    /// let a = Trajectory::new(vec![vec![0.0], vec![0.0], vec![0.0]]).unwrap();
+    /// let b = Trajectory::new(vec![vec![0.0], vec![3.0], vec![4.0]]).unwrap();
+    /// assert_eq!(a.distance(&b), 5.0);
+    /// ```
+    ///
+    /// # Panics
+    ///
+    /// If the shapes differ.
+    pub fn distance(&self, other: &Trajectory) -> f64 {
+        assert_eq!(
+            (self.len(), self.dof()),
+            (other.len(), other.dof()),
+            "the distance between trajectories of different shapes"
+        );
+        self.data
+            .iter()
+            .zip(&other.data)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     /// Replaces waypoint `t`, checking its length and finiteness.
     pub fn set_waypoint(&mut self, t: usize, q: &[f64]) -> Result<()> {
         if t >= self.n {

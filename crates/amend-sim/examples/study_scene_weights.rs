@@ -311,16 +311,6 @@ struct IdealRun {
     first_interpretation: f64,
 }
 
-/// The Frobenius distance between two trajectories of one shape.
-fn distance(a: &Trajectory, b: &Trajectory) -> f64 {
-    a.as_flat()
-        .iter()
-        .zip(b.as_flat())
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum::<f64>()
-        .sqrt()
-}
-
 /// The paper's loop with a noise-free `largest` user, keeping the features of every plan and
 /// every extrapolation.
 fn ideal(
@@ -360,8 +350,8 @@ fn ideal(
         )?;
         corrected.push(outcome.phi_corrected.clone());
         if i == 1 {
-            first_interpretation = distance(&outcome.corrected, &reference.optimal)
-                / distance(&xi, &reference.optimal);
+            first_interpretation =
+                outcome.corrected.distance(&reference.optimal) / xi.distance(&reference.optimal);
         }
         xi = outcome.plan.trajectory;
         plans.push(task.features(&xi));

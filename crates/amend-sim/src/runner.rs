@@ -88,16 +88,6 @@ fn cosine(a: &[f64], b: &[f64]) -> Option<f64> {
     (na > 0.0 && nb > 0.0).then(|| dot(a, b) / (na * nb))
 }
 
-/// The Frobenius distance between two trajectories of one shape.
-fn distance(a: &Trajectory, b: &Trajectory) -> f64 {
-    a.as_flat()
-        .iter()
-        .zip(b.as_flat())
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum::<f64>()
-        .sqrt()
-}
-
 /// Runs Algorithm 1: N corrections from w_0 = 0. Returns the N + 1 records.
 pub fn run<T: Task + ?Sized, R: Rng>(
     task: &T,
@@ -177,9 +167,8 @@ pub fn run<T: Task + ?Sized, R: Rng>(
             .map(|(c, p)| c - p)
             .collect();
         alignment = cosine(&observed, &towards);
-        let off = distance(xi, &reference.optimal);
-        interpretation =
-            (off > 0.0).then(|| distance(&outcome.corrected, &reference.optimal) / off);
+        let off = xi.distance(&reference.optimal);
+        interpretation = (off > 0.0).then(|| outcome.corrected.distance(&reference.optimal) / off);
         planned = outcome.plan.clone();
         last = Some(outcome);
     }
