@@ -6,6 +6,8 @@
 //! The requests are written by hand (HTTP/1.1, one per connection), so each test says exactly
 //! which `Host`, cookie and `Authorization` a request carries.
 
+mod common;
+
 use std::net::{IpAddr, SocketAddr, UdpSocket};
 use std::num::NonZeroU32;
 
@@ -210,17 +212,7 @@ fn parse(bytes: &[u8]) -> Reply {
         k.eq_ignore_ascii_case("transfer-encoding") && v.eq_ignore_ascii_case("chunked")
     });
     let body = if chunked {
-        let mut rest = body;
-        let mut out = String::new();
-        while let Some((size, after)) = rest.split_once("\r\n") {
-            let size = usize::from_str_radix(size.trim(), 16).unwrap_or(0);
-            if size == 0 {
-                break;
-            }
-            out.push_str(&after[..size]);
-            rest = &after[size + 2..];
-        }
-        out
+        common::dechunk(body)
     } else {
         body.to_string()
     };

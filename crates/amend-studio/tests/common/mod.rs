@@ -131,17 +131,7 @@ pub async fn send(
         .to_ascii_lowercase()
         .contains("transfer-encoding: chunked")
     {
-        let mut rest = body;
-        let mut out = String::new();
-        while let Some((size, after)) = rest.split_once("\r\n") {
-            let size = usize::from_str_radix(size.trim(), 16).unwrap_or(0);
-            if size == 0 {
-                break;
-            }
-            out.push_str(&after[..size]);
-            rest = &after[size + 2..];
-        }
-        out
+        dechunk(body)
     } else {
         body.to_string()
     };
@@ -151,6 +141,21 @@ pub async fn send(
         serde_json::from_str(&body).unwrap_or_else(|_| panic!("not JSON from {path}: {body}"))
     };
     (status, value)
+}
+
+/// A body sent with `Transfer-Encoding: chunked`, its chunks joined.
+pub fn dechunk(body: &str) -> String {
+    let mut rest = body;
+    let mut out = String::new();
+    while let Some((size, after)) = rest.split_once("\r\n") {
+        let size = usize::from_str_radix(size.trim(), 16).unwrap_or(0);
+        if size == 0 {
+            break;
+        }
+        out.push_str(&after[..size]);
+        rest = &after[size + 2..];
+    }
+    out
 }
 
 /// The app for `dir`'s `study.sqlite` under the protocol `protocol` (TOML).
