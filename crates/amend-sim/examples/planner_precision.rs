@@ -32,14 +32,6 @@ fn reference<P: Problem>(problem: &P, from: &Solution) -> Solution {
         plan(problem, &from.trajectory, &gn),
         plan(problem, &from.trajectory, &qp),
     ];
-    if std::env::var("PRECISION_DEBUG").is_ok() {
-        for c in &candidates {
-            eprintln!(
-                "  candidate {:?} {:.6} min g {:?} it {}",
-                c.status, c.cost.total, c.min_constraint, c.iterations
-            );
-        }
-    }
     let mut best = from.clone();
     for c in candidates {
         let admissible = c.min_constraint.is_none_or(|g| g >= -1e-6);

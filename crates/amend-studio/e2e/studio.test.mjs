@@ -132,6 +132,17 @@ async function pickWaypoint(page, t) {
   await waitFor(page, (t) => window.amendState.selected === t && window.amendState.drawn.selected === t, t, `waypoint ${t} selected`);
 }
 
+// Presses on the cup, moves it twice by `step` pixels and releases, waiting for nothing (for a
+// drag whose answers are not to come: a server down, an access code lost).
+async function nudgeCup(page, step) {
+  const [x, y] = (await state(page)).drawn.cupScreen;
+  await page.mouse.move(x, y);
+  await page.mouse.down();
+  await page.mouse.move(x + step[0], y + step[1]);
+  await page.mouse.move(x + 2 * step[0], y + 2 * step[1]);
+  await page.mouse.up();
+}
+
 // Presses on the cup and moves the mouse `moves` times, each time waiting until the page has
 // drawn the extrapolation of that move. Returns the drag latencies the page measured.
 async function dragCup(page, moves, step) {
@@ -779,18 +790,9 @@ async function main() {
     const port = Number(new URL(server.url).port);
     await kill(server);
     log("server killed (SIGKILL) before a drag");
-    let lostTarget;
-    {
-      const s = await state(page);
-      const [x0, y0] = s.drawn.cupScreen;
-      await page.mouse.move(x0, y0);
-      await page.mouse.down();
-      await page.mouse.move(x0 + 6, y0 + 4);
-      await page.mouse.move(x0 + 12, y0 + 8);
-      await page.mouse.up();
-      await waitFor(page, () => !window.amendState.connected, undefined, "the connection banner");
-      lostTarget = (await state(page)).dragTarget;
-    }
+    await nudgeCup(page, [6, 4]);
+    await waitFor(page, () => !window.amendState.connected, undefined, "the connection banner");
+    const lostTarget = (await state(page)).dragTarget;
     const banner = await page.textContent("#connection");
     check(banner === "Connection lost, trying again...", `the banner: ${banner}`);
     check(await onTop(page, "#connection"), "the banner is visible");
@@ -872,13 +874,7 @@ async function main() {
       await idle(gated, "correct");
       // The code lost (here: the cookie cleared), the next call is refused and the page says so.
       await browser.clearCookies();
-      const s = await state(gated);
-      const [x, y] = s.drawn.cupScreen;
-      await gated.mouse.move(x, y);
-      await gated.mouse.down();
-      await gated.mouse.move(x + 10, y + 10);
-      await gated.mouse.move(x + 20, y + 20);
-      await gated.mouse.up();
+      await nudgeCup(gated, [10, 10]);
       await waitFor(gated, () => window.amendState.locked, undefined, "the page's message for a lost access code");
       const shown = await gated.textContent("#locked");
       check(shown.includes("This page needs the link with its access code from the experimenter's screen."), `the message: ${shown}`);
