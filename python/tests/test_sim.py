@@ -23,6 +23,7 @@ norms = ["euclidean", "velocity"]
 learners = ["gradient", "kalman", "one-feature", "confidence"]
 
 [tuning]
+environments = 1
 beta_min = 1.0
 beta_max = 100.0
 beta_count = 2

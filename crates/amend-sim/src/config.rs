@@ -100,8 +100,13 @@ pub enum Family {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TuningConfig {
-    /// Tuning environments per cell (seeds disjoint from the evaluation). Default 1.
+    /// Tuning environments per cell (seeds disjoint from the evaluation). Default 5.
     pub environments: usize,
+    /// Successive halving: every grid value is scored on each cell's first tuning environment,
+    /// and only the `finalists` best of them (per learner and norm, and per cell with `scope =
+    /// "cell"`) on the other environments; the choice is the best finalist over all of them.
+    /// Default 3; a count of at least `beta_count` scores every value on every environment.
+    pub finalists: usize,
     /// Smallest beta of the log-spaced grid. Default 0.1.
     pub beta_min: f64,
     /// Largest beta of the grid. Default 10000 (a single corrected waypoint changes integrated
@@ -224,7 +229,8 @@ impl Default for ExperimentConfig {
 impl Default for TuningConfig {
     fn default() -> Self {
         Self {
-            environments: 1,
+            environments: 5,
+            finalists: 3,
             beta_min: 0.1,
             beta_max: 10000.0,
             beta_count: 11,
@@ -391,6 +397,9 @@ impl ExperimentConfig {
         if t.environments == 0 {
             return bad("tuning.environments", "0".into(), "a positive count");
         }
+        if t.finalists == 0 {
+            return bad("tuning.finalists", "0".into(), "a positive count");
+        }
         if !(t.beta_min > 0.0 && t.beta_max >= t.beta_min && t.beta_max.is_finite()) {
             return bad(
                 "tuning.beta_min / beta_max",
@@ -475,6 +484,10 @@ mod tests {
             (
                 "[tuning]\nbeta_min = -1.0",
                 "tuning.beta_min / beta_max is -1 / 10000",
+            ),
+            (
+                "[tuning]\nfinalists = 0",
+                "tuning.finalists is 0, expected a positive count",
             ),
         ];
         for (text, needle) in cases {

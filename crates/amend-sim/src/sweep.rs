@@ -1,7 +1,7 @@
 //! The study as a set of independent learning runs: tuning beta per norm, then every
 //! environment x norm x user, in parallel, with results appended as runs finish.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::time::Instant;
 
 use amend_core::{Interpretation, LearnerSpec, Norm};
@@ -86,6 +86,10 @@ pub struct Score {
     /// Mean normalised cost over iterations 1..=N, aggregated over the tuning environments by
     /// the configured criterion.
     pub score: f64,
+    /// How many tuning environments the score aggregates: all of them for a finalist of the
+    /// successive halving, the cells' first ones for a value it left out.
+    #[serde(default)]
+    pub environments: usize,
 }
 
 /// Hears how far a phase has got (the binary draws a progress bar).
@@ -349,10 +353,15 @@ impl Grid<'_> {
         reference: &Reference,
         seed: u64,
         cell: Option<[usize; 3]>,
+        keep: &dyn Fn(&str, &str, f64) -> bool,
     ) -> Result<Vec<Score>, SimError> {
         let mut scores = Vec::new();
         for (norm, learner) in self.combinations {
+            let (learner_label, norm_label) = (learner.label(), norm.to_string());
             for &beta in self.betas {
+                if !keep(&learner_label, &norm_label, beta) {
+                    continue;
+                }
                 let learning = Learning {
                     norm: norm.clone(),
                     candidates: self.candidates.clone(),
@@ -371,11 +380,12 @@ impl Grid<'_> {
                     / self.iterations as f64;
                 scores.push(Score {
                     experiment: self.experiment.into(),
-                    learner: learner.label(),
-                    norm: norm.to_string(),
+                    learner: learner_label.clone(),
+                    norm: norm_label.clone(),
                     beta,
                     cell,
                     score,
+                    environments: 1,
                 });
                 self.progress.advance();
             }
@@ -410,6 +420,7 @@ fn choose(
             norm,
             beta: f64::from_bits(bits),
             cell,
+            environments: v.len(),
             score: match criterion {
                 TuningCriterion::Mean | TuningCriterion::ClippedMean => {
                     v.iter().sum::<f64>() / v.len() as f64
@@ -442,6 +453,42 @@ fn choose(
     (chosen, per_cell, scores)
 }
 
+/// What one beta is tuned for: learner, norm and, with `scope = "cell"`, the cell.
+type Tuned = (String, String, Option<[usize; 3]>);
+
+/// A value of the grid for one [`Tuned`]: learner, norm, cell and beta's bits.
+type Finalist = (String, String, Option<[usize; 3]>, u64);
+
+fn finalist_of(s: &Score, by_cell: bool) -> Finalist {
+    let cell = if by_cell { s.cell } else { None };
+    (s.learner.clone(), s.norm.clone(), cell, s.beta.to_bits())
+}
+
+/// Splits the aggregated first-environment scores into the `count` best values per (learner,
+/// norm[, cell]) (by score, the smaller beta on a tie, as [`choose`] ranks) and the scores of
+/// the others.
+fn finalists(first: Vec<Score>, count: usize) -> (BTreeSet<Finalist>, Vec<Score>) {
+    let mut groups: BTreeMap<Tuned, Vec<Score>> = BTreeMap::new();
+    for s in first {
+        groups
+            .entry((s.learner.clone(), s.norm.clone(), s.cell))
+            .or_default()
+            .push(s);
+    }
+    let (mut kept, mut out) = (BTreeSet::new(), Vec::new());
+    for (_, mut group) in groups {
+        group.sort_by(|a, b| a.score.total_cmp(&b.score).then(a.beta.total_cmp(&b.beta)));
+        for (rank, s) in group.into_iter().enumerate() {
+            if rank < count {
+                kept.insert((s.learner, s.norm, s.cell, s.beta.to_bits()));
+            } else {
+                out.push(s);
+            }
+        }
+    }
+    (kept, out)
+}
+
 /// The (interpretation, learner) pairs whose rate is tuned.
 fn norm_learner_pairs(
     norms: &[Interpretation],
@@ -460,7 +507,8 @@ fn norm_learner_pairs(
 
 /// Tunes beta per (learner, norm): every grid value on the tuning environments (seeds
 /// disjoint from the evaluation's), keeping the one with the lowest mean normalised cost over
-/// iterations 1..=N. The study scenes' features have other units than the proximity features,
+/// iterations 1..=N. With fewer `finalists` than grid values, by successive halving: every
+/// value on each cell's first environment, the finalists alone on the others. The study scenes' features have other units than the proximity features,
 /// so the study's are tuned apart, on the study scenes themselves with a noise-free `largest`
 /// participant: a pilot, as a study's designers would run before inviting anyone.
 pub fn tune<W: World>(
@@ -470,6 +518,7 @@ pub fn tune<W: World>(
 ) -> Result<(Tuning, Stats), SimError> {
     let clock = Instant::now();
     let betas = config.tuning.betas();
+    // (types, instances, hidden, index within the cell, seed) of every tuning environment.
     let mut environments = Vec::new();
     // The oracle tunes each run on its own environment, during the evaluation.
     let oracle = config.tuning.scope == TuningScope::Environment;
@@ -481,6 +530,7 @@ pub fn tune<W: World>(
                         k,
                         m,
                         h,
+                        e,
                         environment_seed(config.seed, "tuning", k, m, h, e),
                     ));
                 }
@@ -494,8 +544,17 @@ pub fn tune<W: World>(
     };
     let sim_pairs = norm_learner_pairs(&config.norms, &config.learners);
     let study_pairs = norm_learner_pairs(&config.study.norms, &config.learners);
-    let total =
-        (environments.len() * sim_pairs.len() + study.len() * study_pairs.len()) * betas.len();
+    let firsts = environments.iter().filter(|env| env.3 == 0).count();
+    let rest = environments.len() - firsts;
+    // Successive halving only when it leaves a value out.
+    let racing = rest > 0 && config.tuning.finalists < betas.len();
+    let per_rest = if racing {
+        config.tuning.finalists
+    } else {
+        betas.len()
+    };
+    let total = (firsts * betas.len() + rest * per_rest) * sim_pairs.len()
+        + study.len() * study_pairs.len() * betas.len();
     progress.begin("tuning beta", total);
     let plans = PlanClock::default();
     let busy = BusyClock::default();
@@ -512,20 +571,64 @@ pub fn tune<W: World>(
         clip: config.tuning.criterion == TuningCriterion::ClippedMean,
         progress,
     };
-    let sim: Vec<Vec<Score>> = environments
-        .par_iter()
-        .map(|&(k, m, h, seed)| {
-            busy.time(|| {
-                let (task, truth) = world.random(k, m, h, seed)?;
-                let task = Timed {
-                    task: &task,
-                    clock: &plans,
-                };
-                let reference = Reference::new(&task, &truth);
-                sim_grid.scores(&task, &reference, seed, Some([k, m, h]))
+    // Scores every value that `keep` admits (learner, norm, cell, beta) on the environments
+    // of `stage` (first or later ones of each cell), in the environments' order.
+    let by_cell = config.tuning.scope == TuningScope::Cell;
+    let stage = |first: bool, keep: &(dyn Fn(&Finalist) -> bool + Sync)| {
+        environments
+            .par_iter()
+            .filter(|env| (env.3 == 0) == first)
+            .map(|&(k, m, h, _, seed)| {
+                busy.time(|| {
+                    let (task, truth) = world.random(k, m, h, seed)?;
+                    let task = Timed {
+                        task: &task,
+                        clock: &plans,
+                    };
+                    let reference = Reference::new(&task, &truth);
+                    let cell = by_cell.then_some([k, m, h]);
+                    let admit = |learner: &str, norm: &str, beta: f64| {
+                        keep(&(learner.into(), norm.into(), cell, beta.to_bits()))
+                    };
+                    let scores =
+                        sim_grid.scores(&task, &reference, seed, Some([k, m, h]), &admit)?;
+                    Ok(((k, m, h, seed), scores))
+                })
             })
-        })
-        .collect::<Result<_, SimError>>()?;
+            .collect::<Result<Vec<_>, SimError>>()
+    };
+    let mut sim = stage(true, &|_| true)?;
+    let criterion = config.tuning.criterion;
+    let mut left_out = Vec::new();
+    if rest > 0 {
+        let finalists = if racing {
+            let (_, _, first_scores) = choose(
+                sim.iter().map(|(_, s)| s.clone()).collect(),
+                by_cell,
+                criterion,
+            );
+            let (kept, out) = finalists(first_scores, config.tuning.finalists);
+            left_out = out;
+            Some(kept)
+        } else {
+            None
+        };
+        let admit = |f: &Finalist| finalists.as_ref().is_none_or(|kept| kept.contains(f));
+        if let Some(kept) = &finalists {
+            for (_, scores) in &mut sim {
+                scores.retain(|s| kept.contains(&finalist_of(s, by_cell)));
+            }
+        }
+        sim.extend(stage(false, &admit)?);
+        // Back in the environments' order, so that a mean sums as it always has.
+        let order: BTreeMap<_, usize> = environments
+            .iter()
+            .enumerate()
+            .map(|(i, &(k, m, h, _, seed))| ((k, m, h, seed), i))
+            .collect();
+        sim.sort_by_key(|(env, _)| order[env]);
+    }
+    let sim: Vec<Vec<Score>> = sim.into_iter().map(|(_, s)| s).collect();
     let study_grid = Grid {
         experiment: "study",
         combinations: &study_pairs,
@@ -548,14 +651,24 @@ pub fn tune<W: World>(
                     clock: &plans,
                 };
                 let reference = Reference::new(&task, &scene.truth);
-                study_grid.scores(&task, &reference, config.seed, None)
+                study_grid.scores(&task, &reference, config.seed, None, &|_, _, _| true)
             })
         })
         .collect::<Result<_, SimError>>()?;
     progress.end();
-    let by_cell = config.tuning.scope == TuningScope::Cell;
-    let (chosen, per_cell, mut scores) = choose(sim, by_cell, config.tuning.criterion);
-    let (study_chosen, _, study_scores) = choose(studied, false, config.tuning.criterion);
+    let (chosen, per_cell, mut scores) = choose(sim, by_cell, criterion);
+    // The values the halving left out keep their first-environment scores, for the record.
+    scores.extend(left_out);
+    scores.sort_by(|a, b| {
+        (&a.experiment, &a.learner, &a.norm, a.cell, a.beta.to_bits()).cmp(&(
+            &b.experiment,
+            &b.learner,
+            &b.norm,
+            b.cell,
+            b.beta.to_bits(),
+        ))
+    });
+    let (study_chosen, _, study_scores) = choose(studied, false, criterion);
     scores.extend(study_scores);
     let stats = Stats {
         runs: total,
@@ -712,6 +825,7 @@ mod tests {
             beta,
             cell: Some(cell),
             score: value,
+            environments: 1,
         }
     }
 

@@ -667,6 +667,88 @@ fn the_oracle_keeps_each_runs_best_beta_on_its_own_environment() {
     );
 }
 
+/// Successive halving (`finalists`): every value is scored on each cell's first tuning
+/// environment, the best `finalists` of them on all; checked against two tunings without it,
+/// on the first environments alone and on all of them with every value, per scope.
+#[test]
+fn successive_halving_scores_the_finalists_on_every_environment() {
+    use amend_sim::config::TuningScope;
+    use amend_sim::sweep::Score;
+    let world = ToyWorld { n: 9 };
+    for scope in [TuningScope::Shared, TuningScope::Cell] {
+        let mut config = tiny_config();
+        config.study.enabled = false;
+        config.tuning.scope = scope;
+        (config.tuning.beta_max, config.tuning.beta_count) = (1000.0, 5);
+        config.tuning.environments = 3;
+        let tuned = |environments: usize, finalists: usize| {
+            let mut c = config.clone();
+            (c.tuning.environments, c.tuning.finalists) = (environments, finalists);
+            let d = tempfile::tempdir().unwrap();
+            whole_run(&world, &c, d.path()).unwrap()
+        };
+        let (first, full, halved) = (tuned(1, 5), tuned(3, 5), tuned(3, 2));
+        let key = |s: &Score| (s.learner.clone(), s.norm.clone(), s.cell, s.beta.to_bits());
+        let find = |scores: &[Score], s: &Score| -> Score {
+            scores
+                .iter()
+                .find(|t| key(t) == key(s))
+                .unwrap_or_else(|| panic!("{s:?} not scored"))
+                .clone()
+        };
+        // 2 cells x 3 norms; 5 values on the first environment, 2 on the other two.
+        assert_eq!(
+            halved.tuning_stats.runs,
+            3 * (2 * 5 + 2 * 2 * 2),
+            "{scope:?}"
+        );
+        assert_eq!(halved.tuning.scores.len(), first.tuning.scores.len());
+        let per_group = if scope == TuningScope::Cell { 1 } else { 2 };
+        let mut groups = std::collections::BTreeMap::<_, Vec<&Score>>::new();
+        for s in &first.tuning.scores {
+            groups
+                .entry((s.learner.clone(), s.norm.clone(), s.cell))
+                .or_default()
+                .push(s);
+        }
+        let mut finalists_seen = 0;
+        for (group, mut values) in groups {
+            values.sort_by(|a, b| a.score.total_cmp(&b.score).then(a.beta.total_cmp(&b.beta)));
+            for (rank, s) in values.iter().enumerate() {
+                let mine = find(&halved.tuning.scores, s);
+                if rank < 2 {
+                    // A finalist: scored exactly as the full tuning scores it.
+                    let all = find(&full.tuning.scores, s);
+                    assert_eq!(mine.score, all.score, "{group:?} beta {}", s.beta);
+                    assert_eq!(mine.environments, 3 * per_group);
+                    finalists_seen += 1;
+                } else {
+                    // Left out: its first-environment score, said to be one.
+                    assert_eq!(mine.score, s.score, "{group:?} beta {}", s.beta);
+                    assert_eq!(mine.environments, per_group);
+                }
+            }
+            // The choice: the best finalist over every environment.
+            let best = values[..2]
+                .iter()
+                .map(|s| find(&full.tuning.scores, s))
+                .min_by(|a, b| a.score.total_cmp(&b.score).then(a.beta.total_cmp(&b.beta)))
+                .unwrap();
+            let chosen = match best.cell {
+                Some(c) => &halved.tuning.per_cell[&amend_sim::sweep::cell_key(c)],
+                None => &halved.tuning.chosen,
+            };
+            assert_eq!(chosen[&group.0][&group.1], best.beta, "{scope:?} {group:?}");
+        }
+        assert_eq!(
+            finalists_seen,
+            if scope == TuningScope::Cell { 12 } else { 6 }
+        );
+        // Finalists at least the grid's size: every value on every environment.
+        assert_eq!(tuned(3, 7).tuning, full.tuning);
+    }
+}
+
 /// `adaptive` runs beside the fixed norms: its rows carry a belief over exactly those norms
 /// (summing to 1, its mode the most probable), the fixed norms' rows none; it is tuned like a
 /// norm, and `passive-aggressive` is not tuned at all (beta 1 in every row).
