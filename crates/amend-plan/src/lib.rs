@@ -52,14 +52,7 @@ pub fn plan<P: Problem + ?Sized>(problem: &P, init: &Trajectory, settings: &Sett
     let clock = Instant::now();
     let dof = problem.dof();
     let n = init.len();
-    let dress = |status: Status, xi: Trajectory, iterations: usize| Solution {
-        cost: objective::cost_of(problem, &xi),
-        min_constraint: objective::min_constraint(problem, &xi),
-        status,
-        trajectory: xi,
-        iterations,
-        time: clock.elapsed(),
-    };
+    let dress = |status, xi, iterations| dressed(problem, status, xi, iterations, clock);
     if let Err(why) = settings.validate() {
         return dress(Status::NumericalFailure(why.to_string()), init.clone(), 0);
     }
@@ -127,14 +120,7 @@ fn polish<P: Problem + ?Sized>(
     let polished = Trajectory::from_flat(n, dof, outcome.x)
         .ok()
         .filter(|_| outcome.status.is_success())
-        .map(|xi| Solution {
-            cost: objective::cost_of(problem, &xi),
-            min_constraint: objective::min_constraint(problem, &xi),
-            status: outcome.status,
-            trajectory: xi,
-            iterations,
-            time: clock.elapsed(),
-        })
+        .map(|xi| dressed(problem, outcome.status, xi, iterations, clock))
         .filter(|p| {
             p.min_constraint
                 .is_none_or(|g| g >= -settings.feasibility_tolerance)
@@ -145,6 +131,25 @@ fn polish<P: Problem + ?Sized>(
         time: clock.elapsed(),
         ..solution
     })
+}
+
+/// A solver's answer as a [`Solution`]: its cost and smallest constraint value recomputed from
+/// the trajectory, the time since `clock`.
+fn dressed<P: Problem + ?Sized>(
+    problem: &P,
+    status: Status,
+    xi: Trajectory,
+    iterations: usize,
+    clock: Instant,
+) -> Solution {
+    Solution {
+        cost: objective::cost_of(problem, &xi),
+        min_constraint: objective::min_constraint(problem, &xi),
+        status,
+        trajectory: xi,
+        iterations,
+        time: clock.elapsed(),
+    }
 }
 
 /// The polish's trust box, radians: it starts at a converged plan, so its steps are small.
