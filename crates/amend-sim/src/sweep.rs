@@ -508,9 +508,10 @@ fn norm_learner_pairs(
 /// Tunes beta per (learner, norm): every grid value on the tuning environments (seeds
 /// disjoint from the evaluation's), keeping the one with the lowest mean normalised cost over
 /// iterations 1..=N. With fewer `finalists` than grid values, by successive halving: every
-/// value on each cell's first environment, the finalists alone on the others. The study scenes' features have other units than the proximity features,
-/// so the study's are tuned apart, on the study scenes themselves with a noise-free `largest`
-/// participant: a pilot, as a study's designers would run before inviting anyone.
+/// value on each cell's first environment, the finalists alone on the others. The study
+/// scenes' features have other units than the proximity features, so the study's are tuned
+/// apart, on the study scenes themselves with a noise-free `largest` participant: a pilot, as
+/// a study's designers would run before inviting anyone.
 pub fn tune<W: World>(
     world: &W,
     config: &ExperimentConfig,
@@ -571,14 +572,15 @@ pub fn tune<W: World>(
         clip: config.tuning.criterion == TuningCriterion::ClippedMean,
         progress,
     };
-    // Scores every value that `keep` admits (learner, norm, cell, beta) on the environments
-    // of `stage` (first or later ones of each cell), in the environments' order.
+    // Scores every value that `keep` admits (learner, norm, cell, beta) on the first or the
+    // later environments of each cell, each with its index in `environments`.
     let by_cell = config.tuning.scope == TuningScope::Cell;
     let stage = |first: bool, keep: &(dyn Fn(&Finalist) -> bool + Sync)| {
         environments
             .par_iter()
-            .filter(|env| (env.3 == 0) == first)
-            .map(|&(k, m, h, _, seed)| {
+            .enumerate()
+            .filter(|(_, env)| (env.3 == 0) == first)
+            .map(|(i, &(k, m, h, _, seed))| {
                 busy.time(|| {
                     let (task, truth) = world.random(k, m, h, seed)?;
                     let task = Timed {
@@ -592,7 +594,7 @@ pub fn tune<W: World>(
                     };
                     let scores =
                         sim_grid.scores(&task, &reference, seed, Some([k, m, h]), &admit)?;
-                    Ok(((k, m, h, seed), scores))
+                    Ok((i, scores))
                 })
             })
             .collect::<Result<Vec<_>, SimError>>()
@@ -621,12 +623,7 @@ pub fn tune<W: World>(
         }
         sim.extend(stage(false, &admit)?);
         // Back in the environments' order, so that a mean sums as it always has.
-        let order: BTreeMap<_, usize> = environments
-            .iter()
-            .enumerate()
-            .map(|(i, &(k, m, h, _, seed))| ((k, m, h, seed), i))
-            .collect();
-        sim.sort_by_key(|(env, _)| order[env]);
+        sim.sort_by_key(|&(i, _)| i);
     }
     let sim: Vec<Vec<Score>> = sim.into_iter().map(|(_, s)| s).collect();
     let study_grid = Grid {
