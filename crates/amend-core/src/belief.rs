@@ -25,11 +25,16 @@
 //! planned in between. With one corrected waypoint the evidence of every candidate is equal
 //! (only the amplitude is learned), so the belief starts at the prior.
 //!
-//! The interpretation is the belief's mixture of the candidates' extrapolations of the latest
-//! correction, xibar = sum_k P(k) xibar_k: the posterior mean of the intended trajectory, the
-//! Bayes choice under squared error; it meets every constraint because each xibar_k does and
-//! the weights sum to 1, and it moves smoothly as the evidence shifts rather than jumping
-//! between norms.
+//! The interpretation is the belief's mixture of the candidates' readings, xibar = sum_k P(k)
+//! xibar_k: the posterior mean of the intended trajectory, the Bayes choice under squared
+//! error; it meets every constraint because each xibar_k does and the weights sum to 1, and it
+//! moves smoothly as the evidence shifts rather than jumping between norms. Candidate k's
+//! reading xibar_k is its extrapolation of the robot's trajectory through every point
+//! corrected so far (each waypoint at its latest correction), not the latest correction
+//! alone: each of them is a point of xi*, the evidence the belief itself is computed from. A
+//! wide kernel may be unable to pin two nearby points at once (the extrapolation refuses a
+//! kernel system it cannot solve accurately); it then lets go of the earlier points, oldest
+//! first, until it can, and the latest correction is always kept.
 //!
 //! A person may also be asked which of two candidates' extrapolations of a correction they
 //! meant ([`Belief::prefer`]). The answer is a pairwise comparison observed with a stated
@@ -102,6 +107,8 @@ pub struct Belief {
     seen: Option<Seen>,
     /// The latest corrected configuration of every waypoint corrected so far.
     points: BTreeMap<usize, Vec<f64>>,
+    /// The keys of `points`, oldest correction first (a waypoint corrected again moves last).
+    order: Vec<usize>,
     /// log p(r | k), up to a constant shared by all candidates (0 before any evidence).
     log_evidence: Vec<f64>,
     /// The log likelihood of the person's answers ([`Belief::prefer`]) under each candidate,
@@ -136,6 +143,7 @@ impl Belief {
             candidates,
             seen: None,
             points: BTreeMap::new(),
+            order: Vec::new(),
             log_evidence: vec![0.0; k],
             log_answers: vec![0.0; k],
         })
@@ -226,20 +234,16 @@ impl Belief {
         Ok(())
     }
 
-    /// Adds the corrections of `xi` to the evidence, then extrapolates them under every
-    /// candidate and returns the belief's mixture of those extrapolations. Refused corrections
-    /// (or a trajectory of another shape, or another goal rule, than the first) change nothing.
+    /// Adds the corrections of `xi` to the evidence, then reads `xi` under every candidate
+    /// (through every point corrected so far: [`Belief::reading`]) and returns the belief's
+    /// mixture of those readings. Refused corrections (or a trajectory of another shape, or
+    /// another goal rule, than the first) change nothing.
     pub fn interpret(
         &mut self,
         xi: &Trajectory,
         corrections: &[Correction],
         goal: Goal,
     ) -> Result<Trajectory> {
-        let predictions = self
-            .candidates
-            .iter()
-            .map(|norm| extrapolate(xi, corrections, norm, goal))
-            .collect::<Result<Vec<_>>>()?;
         let seen = match &self.seen {
             Some(seen) => {
                 let (n, dof) = (seen.reference.len(), seen.reference.dof());
@@ -269,19 +273,32 @@ impl Belief {
                     .collect::<Result<Vec<_>>>()?,
             },
         };
+        // The latest corrections first, so that a bad one is refused by its own extrapolation
+        // (and named as the caller gave it) before it joins the earlier points.
+        for norm in &self.candidates {
+            extrapolate(xi, corrections, norm, goal)?;
+        }
         let mut points = self.points.clone();
+        let mut order = self.order.clone();
         for c in corrections {
             points.insert(c.index, c.q.clone());
+            order.retain(|&i| i != c.index);
+            order.push(c.index);
         }
         let log_evidence = seen
             .covariances
             .iter()
             .map(|k| log_evidence(k, &seen.reference, &points))
             .collect::<Vec<_>>();
-
-        self.seen = Some(seen);
-        self.points = points;
-        self.log_evidence = log_evidence;
+        let mut updated = self.clone();
+        updated.seen = Some(seen);
+        updated.points = points;
+        updated.order = order;
+        updated.log_evidence = log_evidence;
+        let predictions = (0..updated.candidates.len())
+            .map(|k| updated.reading(k, xi, corrections, goal))
+            .collect::<Result<Vec<_>>>()?;
+        *self = updated;
         let p = self.probabilities();
         let mut mixture = vec![0.0; xi.as_flat().len()];
         for (weight, guess) in p.iter().zip(&predictions) {
@@ -300,6 +317,46 @@ impl Belief {
             mixed.set_waypoint(xi.last_index(), xi.goal())?;
         }
         Ok(mixed)
+    }
+
+    /// Candidate `k`'s reading of `xi`: its extrapolation through `latest`, the corrections
+    /// this belief has just taken as evidence (always kept), and every earlier corrected
+    /// point, each waypoint at its latest configuration (the module's documentation says
+    /// why), letting go of the earliest of those while the candidate's kernel system is too
+    /// ill-conditioned to pin them all. What [`Belief::interpret`] mixes, and what a person
+    /// asked which reading they meant is shown.
+    pub fn reading(
+        &self,
+        k: usize,
+        xi: &Trajectory,
+        latest: &[Correction],
+        goal: Goal,
+    ) -> Result<Trajectory> {
+        let Some(norm) = self.candidates.get(k) else {
+            return Err(Error::InvalidSetting {
+                what: format!(
+                    "k (an index into the belief's {} candidates)",
+                    self.candidates.len()
+                ),
+                value: k as f64,
+                expected: "an index below the number of candidates",
+            });
+        };
+        let earlier: Vec<Correction> = self
+            .order
+            .iter()
+            .filter(|&&i| latest.iter().all(|c| c.index != i))
+            .map(|&i| Correction::new(i, self.points[&i].clone()))
+            .collect();
+        for first in 0..earlier.len() {
+            let mut pinned = earlier[first..].to_vec();
+            pinned.extend_from_slice(latest);
+            match extrapolate(xi, &pinned, norm, goal) {
+                Err(Error::IllConditionedKernel { .. }) => continue,
+                answer => return answer,
+            }
+        }
+        extrapolate(xi, latest, norm, goal)
     }
 }
 
@@ -528,6 +585,112 @@ mod tests {
             assert!(err.contains("(0.5, 1)"), "{err}");
         }
         assert_eq!(belief, before);
+    }
+
+    /// Every candidate reads the plan through every point corrected so far, not the latest
+    /// alone: its reading equals the extrapolation of the plan with all of them pinned, and
+    /// the interpretation is the belief's mixture of those readings.
+    #[test]
+    fn readings_pass_through_every_corrected_point() {
+        let candidates = vec![Norm::euclidean(), Norm::velocity()];
+        let mut belief = Belief::new(candidates.clone()).unwrap();
+        let xi = Trajectory::straight_line(&[0.0, 0.2], &[1.0, -0.4], 9).unwrap();
+        let first = Correction::new(2, vec![0.6, 0.9]);
+        let plan = belief
+            .interpret(&xi, std::slice::from_ref(&first), Goal::Fixed)
+            .unwrap();
+        // The robot replans elsewhere; the person corrects waypoint 6, then 2 again.
+        let replanned = Trajectory::straight_line(&[0.0, 0.2], &[1.0, -0.4], 9).unwrap();
+        let second = Correction::new(6, vec![0.1, 0.5]);
+        let mixed = belief
+            .interpret(&replanned, std::slice::from_ref(&second), Goal::Fixed)
+            .unwrap();
+        let p = belief.probabilities();
+        let both = [first.clone(), second.clone()];
+        for (k, norm) in candidates.iter().enumerate() {
+            let expected = extrapolate(&replanned, &both, norm, Goal::Fixed).unwrap();
+            let got = belief
+                .reading(k, &replanned, std::slice::from_ref(&second), Goal::Fixed)
+                .unwrap();
+            assert_eq!(got, expected, "{norm}");
+            for (got, wanted) in got.waypoint(2).iter().zip(&first.q) {
+                assert!((got - wanted).abs() < 1e-12, "{norm}: {got} vs {wanted}");
+            }
+        }
+        for t in 0..9 {
+            for j in 0..2 {
+                let expected: f64 = candidates
+                    .iter()
+                    .zip(&p)
+                    .map(|(norm, p)| {
+                        p * extrapolate(&replanned, &both, norm, Goal::Fixed)
+                            .unwrap()
+                            .waypoint(t)[j]
+                    })
+                    .sum();
+                let got = mixed.waypoint(t)[j];
+                assert!(
+                    (got - expected).abs() < 1e-15,
+                    "({t}, {j}): {got} vs {expected}"
+                );
+            }
+        }
+        // Waypoint 2 corrected again: its latest configuration replaces the first.
+        let again = Correction::new(2, vec![0.3, 0.3]);
+        belief
+            .interpret(&plan, std::slice::from_ref(&again), Goal::Fixed)
+            .unwrap();
+        let got = belief
+            .reading(1, &plan, std::slice::from_ref(&again), Goal::Fixed)
+            .unwrap();
+        let expected = extrapolate(
+            &plan,
+            &[second.clone(), again.clone()],
+            &Norm::velocity(),
+            Goal::Fixed,
+        )
+        .unwrap();
+        assert_eq!(got, expected);
+        let err = belief
+            .reading(2, &plan, std::slice::from_ref(&again), Goal::Fixed)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("index into the belief's 2 candidates) is 2"),
+            "{err}"
+        );
+    }
+
+    /// A wide kernel that cannot pin nearby points together lets go of the oldest first and
+    /// keeps the latest correction.
+    #[test]
+    fn a_wide_kernel_lets_go_of_the_oldest_points_it_cannot_pin() {
+        let wide = Norm::rbf(5.0).unwrap();
+        let mut belief = Belief::new(vec![wide.clone()]).unwrap();
+        let xi = line(21, 1);
+        let corrections = [
+            Correction::new(2, vec![0.2]),
+            Correction::new(10, vec![0.5]),
+            Correction::new(11, vec![0.55]),
+            Correction::new(12, vec![0.6]),
+            Correction::new(13, vec![0.6]),
+        ];
+        for c in &corrections {
+            belief
+                .interpret(&xi, std::slice::from_ref(c), Goal::Fixed)
+                .unwrap();
+        }
+        // The premise: all five together are refused as ill-conditioned, the last four are not.
+        assert!(matches!(
+            extrapolate(&xi, &corrections, &wide, Goal::Fixed),
+            Err(Error::IllConditionedKernel { .. })
+        ));
+        let kept = extrapolate(&xi, &corrections[1..], &wide, Goal::Fixed).unwrap();
+        let got = belief
+            .reading(0, &xi, &corrections[4..], Goal::Fixed)
+            .unwrap();
+        assert_eq!(got, kept);
+        assert!((got.waypoint(13)[0] - 0.6).abs() < 1e-12);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use amend_core::{Correction, Goal, Interpreter, Trajectory, extrapolate};
+use amend_core::{Correction, Goal, Interpreter, Trajectory};
 use amend_learn::LearnError;
 use serde::{Deserialize, Serialize};
 
@@ -360,7 +360,8 @@ impl Session {
 
     /// The query after `correction` of the current plan under `belief` (which has taken it
     /// as evidence): the two most probable candidates (the more probable first, ties to the
-    /// earlier candidate), each with its extrapolation of the correction, shown in random
+    /// earlier candidate), each with its reading of the plan (its extrapolation through this
+    /// correction and the earlier corrected points, `Belief::reading`), shown in random
     /// order. None if the belief has one candidate only.
     fn query(
         &self,
@@ -379,14 +380,12 @@ impl Session {
             candidates.swap(0, 1);
         }
         let read = |k: usize| {
-            let norm = &belief.candidates()[k];
-            extrapolate(
-                &self.plan,
-                std::slice::from_ref(correction),
-                norm,
-                Goal::Fixed,
-            )
-            .map_err(|e| StudioError::Unprocessable(format!("extrapolation under {norm}: {e}")))
+            belief
+                .reading(k, &self.plan, std::slice::from_ref(correction), Goal::Fixed)
+                .map_err(|e| {
+                    let norm = &belief.candidates()[k];
+                    StudioError::Unprocessable(format!("extrapolation under {norm}: {e}"))
+                })
         };
         Ok(Some(StoredQuery {
             iteration: self.iteration,
