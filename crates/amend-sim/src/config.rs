@@ -35,8 +35,11 @@ pub struct ExperimentConfig {
     /// Default: the paper's euclidean, velocity, rbf:1, rbf:3, rbf:5, plus acceleration and
     /// adaptive.
     pub norms: Vec<Interpretation>,
-    /// Learners compared (`gradient`, `kalman`, `one-feature`, `confidence`), in the random
-    /// environments and the study alike. Default ["gradient"], the paper's.
+    /// Learners compared (`gradient`, `kalman`, `one-feature`, `confidence`,
+    /// `passive-aggressive`), in the random environments and the study alike. Default
+    /// ["gradient", "passive-aggressive"]: the paper's update with its tuned beta, and the one
+    /// whose step each correction sets, which nothing tunes (docs/LEARNERS.md), for every
+    /// interpretation, `adaptive` included (docs/ADAPTIVE.md).
     pub learners: Vec<LearnerSpec>,
     /// Numbers of hidden object types H: object types the simulated user cares about (their
     /// proximity is in the true cost) that the robot has no feature for: a misspecified
@@ -212,7 +215,7 @@ impl Default for ExperimentConfig {
                 .map(Interpretation::Fixed)
                 .chain([Interpretation::adaptive()])
                 .collect(),
-            learners: vec![LearnerSpec::Gradient],
+            learners: vec![LearnerSpec::Gradient, LearnerSpec::PassiveAggressive],
             hidden: vec![0],
             users: vec![UserModel::Largest],
             noise: 0.0,
