@@ -348,15 +348,22 @@ impl Belief {
             .filter(|&&i| latest.iter().all(|c| c.index != i))
             .map(|&i| Correction::new(i, self.points[&i].clone()))
             .collect();
+        // The pinned points exactly where they were put (xi + P (q - xi) can round).
+        let pin = |mut read: Trajectory, pinned: &[Correction]| -> Result<Trajectory> {
+            for c in pinned {
+                read.set_waypoint(c.index, &c.q)?;
+            }
+            Ok(read)
+        };
         for first in 0..earlier.len() {
             let mut pinned = earlier[first..].to_vec();
             pinned.extend_from_slice(latest);
             match extrapolate(xi, &pinned, norm, goal) {
                 Err(Error::IllConditionedKernel { .. }) => continue,
-                answer => return answer,
+                answer => return pin(answer?, &pinned),
             }
         }
-        extrapolate(xi, latest, norm, goal)
+        pin(extrapolate(xi, latest, norm, goal)?, latest)
     }
 }
 
@@ -587,6 +594,14 @@ mod tests {
         assert_eq!(belief, before);
     }
 
+    /// Equal to rounding: a reading sets its pinned points exactly, the extrapolation to within
+    /// an ulp or two.
+    fn close(got: &Trajectory, expected: &Trajectory) {
+        for (g, e) in got.as_flat().iter().zip(expected.as_flat()) {
+            assert!((g - e).abs() < 1e-15, "{g} vs {e}");
+        }
+    }
+
     /// Every candidate reads the plan through every point corrected so far, not the latest
     /// alone: its reading equals the extrapolation of the plan with all of them pinned, and
     /// the interpretation is the belief's mixture of those readings.
@@ -612,10 +627,9 @@ mod tests {
             let got = belief
                 .reading(k, &replanned, std::slice::from_ref(&second), Goal::Fixed)
                 .unwrap();
-            assert_eq!(got, expected, "{norm}");
-            for (got, wanted) in got.waypoint(2).iter().zip(&first.q) {
-                assert!((got - wanted).abs() < 1e-12, "{norm}: {got} vs {wanted}");
-            }
+            close(&got, &expected);
+            assert_eq!(got.waypoint(2), first.q.as_slice(), "{norm}");
+            assert_eq!(got.waypoint(6), second.q.as_slice(), "{norm}");
         }
         for t in 0..9 {
             for j in 0..2 {
@@ -650,7 +664,8 @@ mod tests {
             Goal::Fixed,
         )
         .unwrap();
-        assert_eq!(got, expected);
+        close(&got, &expected);
+        assert_eq!(got.waypoint(2), again.q.as_slice());
         let err = belief
             .reading(2, &plan, std::slice::from_ref(&again), Goal::Fixed)
             .unwrap_err()
@@ -689,8 +704,8 @@ mod tests {
         let got = belief
             .reading(0, &xi, &corrections[4..], Goal::Fixed)
             .unwrap();
-        assert_eq!(got, kept);
-        assert!((got.waypoint(13)[0] - 0.6).abs() < 1e-12);
+        close(&got, &kept);
+        assert_eq!(got.waypoint(13), &[0.6]);
     }
 
     #[test]
