@@ -273,11 +273,6 @@ impl Belief {
                     .collect::<Result<Vec<_>>>()?,
             },
         };
-        // The latest corrections first, so that a bad one is refused by its own extrapolation
-        // (and named as the caller gave it) before it joins the earlier points.
-        for norm in &self.candidates {
-            extrapolate(xi, corrections, norm, goal)?;
-        }
         let mut points = self.points.clone();
         let mut order = self.order.clone();
         for c in corrections {
@@ -285,20 +280,23 @@ impl Belief {
             order.retain(|&i| i != c.index);
             order.push(c.index);
         }
+        // Read first: a bad correction is refused by the extrapolation before it is evidence.
+        let earlier = earlier_points(&order, &points, corrections);
+        let predictions = self
+            .candidates
+            .iter()
+            .map(|norm| read_through(norm, xi, &earlier, corrections, goal))
+            .collect::<Result<Vec<_>>>()?;
         let log_evidence = seen
             .covariances
             .iter()
             .map(|k| log_evidence(k, &seen.reference, &points))
             .collect::<Vec<_>>();
-        let mut updated = self.clone();
-        updated.seen = Some(seen);
-        updated.points = points;
-        updated.order = order;
-        updated.log_evidence = log_evidence;
-        let predictions = (0..updated.candidates.len())
-            .map(|k| updated.reading(k, xi, corrections, goal))
-            .collect::<Result<Vec<_>>>()?;
-        *self = updated;
+
+        self.seen = Some(seen);
+        self.points = points;
+        self.order = order;
+        self.log_evidence = log_evidence;
         let p = self.probabilities();
         let mut mixture = vec![0.0; xi.as_flat().len()];
         for (weight, guess) in p.iter().zip(&predictions) {
@@ -342,29 +340,50 @@ impl Belief {
                 expected: "an index below the number of candidates",
             });
         };
-        let earlier: Vec<Correction> = self
-            .order
-            .iter()
-            .filter(|&&i| latest.iter().all(|c| c.index != i))
-            .map(|&i| Correction::new(i, self.points[&i].clone()))
-            .collect();
-        // The pinned points exactly where they were put (xi + P (q - xi) can round).
-        let pin = |mut read: Trajectory, pinned: &[Correction]| -> Result<Trajectory> {
-            for c in pinned {
-                read.set_waypoint(c.index, &c.q)?;
-            }
-            Ok(read)
-        };
-        for first in 0..earlier.len() {
-            let mut pinned = earlier[first..].to_vec();
-            pinned.extend_from_slice(latest);
-            match extrapolate(xi, &pinned, norm, goal) {
-                Err(Error::IllConditionedKernel { .. }) => continue,
-                answer => return pin(answer?, &pinned),
-            }
-        }
-        pin(extrapolate(xi, latest, norm, goal)?, latest)
+        let earlier = earlier_points(&self.order, &self.points, latest);
+        read_through(norm, xi, &earlier, latest, goal)
     }
+}
+
+/// The corrected points of `order` (oldest first) other than the waypoints of `latest`, each
+/// at its configuration in `points`.
+fn earlier_points(
+    order: &[usize],
+    points: &BTreeMap<usize, Vec<f64>>,
+    latest: &[Correction],
+) -> Vec<Correction> {
+    order
+        .iter()
+        .filter(|&&i| latest.iter().all(|c| c.index != i))
+        .map(|&i| Correction::new(i, points[&i].clone()))
+        .collect()
+}
+
+/// `norm`'s extrapolation of `xi` through `latest` and `earlier` (oldest first), letting go of
+/// the oldest earlier points while the kernel system is too ill-conditioned to pin them all;
+/// the pinned points exactly where they were put (xi + P (q - xi) can round).
+fn read_through(
+    norm: &Norm,
+    xi: &Trajectory,
+    earlier: &[Correction],
+    latest: &[Correction],
+    goal: Goal,
+) -> Result<Trajectory> {
+    let pin = |mut read: Trajectory, pinned: &[Correction]| -> Result<Trajectory> {
+        for c in pinned {
+            read.set_waypoint(c.index, &c.q)?;
+        }
+        Ok(read)
+    };
+    for first in 0..earlier.len() {
+        let mut pinned = earlier[first..].to_vec();
+        pinned.extend_from_slice(latest);
+        match extrapolate(xi, &pinned, norm, goal) {
+            Err(Error::IllConditionedKernel { .. }) => continue,
+            answer => return pin(answer?, &pinned),
+        }
+    }
+    pin(extrapolate(xi, latest, norm, goal)?, latest)
 }
 
 /// K: the prior covariance of the waypoints that are not pinned ends, A^{-1} conditioned on
