@@ -210,6 +210,7 @@ fn tiny_config() -> ExperimentConfig {
         types = [1, 2]
         instances = [1]
         norms = ["euclidean", "velocity", "rbf:2"]
+        learners = ["gradient"]
         [tuning]
         environments = 1
         beta_min = 0.1
