@@ -36,7 +36,7 @@
 //! kernel system it cannot solve accurately); it then lets go of the earlier points, oldest
 //! first, until it can, and the latest correction is always kept.
 //!
-//! A person may also be asked which of two candidates' extrapolations of a correction they
+//! A person may also be asked which of two candidates' readings of a correction they
 //! meant ([`Belief::prefer`]). The answer is a pairwise comparison observed with a stated
 //! reliability r in (0.5, 1): a person who meant candidate k picks it with probability r when
 //! it is shown against another, and either of the two with probability 1/2 when k is neither.
