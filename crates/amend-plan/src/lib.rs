@@ -18,6 +18,7 @@
 mod band;
 mod error;
 mod init;
+mod layout;
 mod objective;
 mod problem;
 mod robot_task;

@@ -116,7 +116,7 @@ impl ConstraintRows {
     /// end of a row that does not depend on it) with its gradient on each.
     pub(crate) fn terms(
         &self,
-        layout: crate::solver::Layout,
+        layout: crate::layout::Layout,
         i: usize,
         out: &mut Vec<(usize, f64)>,
     ) {

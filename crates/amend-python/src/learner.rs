@@ -48,7 +48,7 @@ impl PyLearner {
 /// printed history, parsed) has it, read by `amend_learn::Observed`'s own serde rules (so its
 /// field names are the library's); `at` names it.
 fn observed_of(obj: &Bound<'_, PyAny>, at: &str) -> PyResult<Observed> {
-    if let Ok(step) = obj.cast::<crate::step::PyStep>() {
+    if let Ok(step) = obj.cast::<crate::step_outcome::PyStep>() {
         return Ok(step.get().observed.clone());
     }
     if !obj.is_instance_of::<PyDict>() {

@@ -31,6 +31,7 @@ mod robot;
 mod scene;
 mod sim;
 mod step;
+mod step_outcome;
 
 use pyo3::prelude::*;
 
@@ -52,7 +53,7 @@ fn _amend(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyTask>()?;
     m.add_function(wrap_pyfunction!(plan::plan, m)?)?;
     m.add_class::<learner::PyLearner>()?;
-    m.add_class::<step::PyStep>()?;
+    m.add_class::<step_outcome::PyStep>()?;
     m.add_function(wrap_pyfunction!(step::step, m)?)?;
     m.add_function(wrap_pyfunction!(sim::run_experiment, m)?)?;
     Ok(())

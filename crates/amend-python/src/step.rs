@@ -1,86 +1,15 @@
 //! `amend.step`: one iteration of the paper's Algorithm 1, through `amend_learn::step`.
 
-use amend_learn::{Observed, Task};
-use numpy::{PyArray1, PyArray2};
+use amend_learn::Task;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
 use crate::convert::{AmendError, amend_err, flat_array, guarded, trajectory_array, vector_array};
 use crate::extrapolate::corrections as corrections_of;
 use crate::learner::{PyLearner, update_dict};
 use crate::norm::norm_arg;
 use crate::plan::{PyPlan, PyTask};
-use crate::pyjson::from_json;
 use crate::scene::PyScene;
-
-/// What one step computed.
-#[pyclass(module = "amend._amend", name = "Step", frozen)]
-pub struct PyStep {
-    /// xibar, the trajectory the person intended, (n, D).
-    #[pyo3(get)]
-    corrected: Py<PyArray2<f64>>,
-    /// phi(xi) of the corrected plan, over the learned features.
-    #[pyo3(get)]
-    phi: Py<PyArray1<f64>>,
-    /// phi(xibar).
-    #[pyo3(get)]
-    phi_corrected: Py<PyArray1<f64>>,
-    /// The weights before the correction.
-    #[pyo3(get)]
-    weights_before: Py<PyArray1<f64>>,
-    /// The weights after it (what the new plan was made with).
-    #[pyo3(get)]
-    weights: Py<PyArray1<f64>>,
-    /// The update: {"change": array, "confidence": float | None, "feature": int | None}.
-    #[pyo3(get)]
-    update: Py<PyDict>,
-    /// The learner's covariance after the update (kalman), else None.
-    #[pyo3(get)]
-    covariance: Option<Py<PyArray2<f64>>>,
-    /// The new plan, warm-started from the corrected one.
-    #[pyo3(get)]
-    plan: Py<PyPlan>,
-    /// The learned features' names.
-    #[pyo3(get)]
-    features: Vec<String>,
-    /// The norm's name.
-    #[pyo3(get)]
-    norm: String,
-    /// What the learner observed, for replaying it (`Learner.replay`).
-    pub(crate) observed: Observed,
-}
-
-/// What a learner observed, as a dict with the fields `amend step` prints in its history
-/// (`amend_learn::Observed` through serde): phi and phi_corrected (arrays), and for the
-/// learners that read them the correction's geometry (deformation, scales) and whatever else
-/// the library records.
-pub fn observed_dict<'py>(py: Python<'py>, observed: &Observed) -> PyResult<Bound<'py, PyAny>> {
-    let value = serde_json::to_value(observed)
-        .map_err(|e| AmendError::new_err(format!("internal error: {e}")))?;
-    from_json(py, &value)
-}
-
-#[pymethods]
-impl PyStep {
-    /// What the learner observed: {"phi", "phi_corrected", ...} (a new dict each time).
-    #[getter]
-    fn observed<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        observed_dict(py, &self.observed)
-    }
-
-    fn __repr__(&self, py: Python<'_>) -> String {
-        let weights = self
-            .weights
-            .bind(py)
-            .repr()
-            .map_or_else(|_| "?".into(), |r| r.to_string());
-        let plan = self.plan.get();
-        format!(
-            "Step(features={:?}, norm='{}', weights={weights}, plan=Plan(status='{}', cost={:.6}))",
-            self.features, self.norm, plan.status, plan.cost
-        )
-    }
-}
+use crate::step_outcome::PyStep;
 
 /// One learning step: `corrections` of `plan` extrapolated under `norm`, `learner` observes
 /// phi(xi) and phi(xibar), and the task replans with the new weights.

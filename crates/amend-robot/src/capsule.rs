@@ -3,7 +3,7 @@
 use nalgebra::Vector3;
 
 use crate::error::{Result, RobotError};
-use crate::urdf_chain::Rigid;
+use crate::rigid::{Rigid, pose_of};
 
 /// The set of points within `radius` of the segment from `a` to `b`, both given in the frame
 /// of moving link `link` (an index into [`crate::Robot::links`]).
@@ -47,7 +47,7 @@ impl Capsule {
                 value: vec![radius, length],
             });
         }
-        let origin = crate::urdf_chain::pose_of(&collision.origin, source_link)?;
+        let origin = pose_of(&collision.origin, source_link)?;
         let frame = offset.then(&origin);
         let half = Vector3::new(0.0, 0.0, 0.5 * length);
         Ok(Some(Capsule {

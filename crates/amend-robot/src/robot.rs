@@ -6,7 +6,8 @@ use std::sync::OnceLock;
 use crate::capsule::Capsule;
 use crate::error::{Result, RobotError};
 use crate::joint::Joint;
-use crate::urdf_chain::{self, ChainStep, Rigid};
+use crate::rigid::Rigid;
+use crate::urdf_chain::{self, ChainStep};
 
 /// The project's own JACO2 j2s7s300 description (see `docs/ROBOT.md`).
 pub const JACO2_URDF: &str = include_str!("../robots/jaco2.urdf");

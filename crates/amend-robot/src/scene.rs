@@ -71,7 +71,7 @@ pub struct FeatureSettings {
     pub cup_axis: Vector3<f64>,
     /// What the path features integrate over: time (the default, the paper's) or the tip's
     /// path length.
-    pub integration: crate::features::Integration,
+    pub integration: crate::integration::Integration,
 }
 
 impl Default for FeatureSettings {
@@ -80,7 +80,7 @@ impl Default for FeatureSettings {
             substeps: 1,
             proximity_sigma: 0.1,
             cup_axis: -Vector3::y(),
-            integration: crate::features::Integration::Time,
+            integration: crate::integration::Integration::Time,
         }
     }
 }

@@ -34,7 +34,7 @@ pub enum BridgeError {
     Learn(#[from] amend_learn::LearnError),
     /// The study database failed.
     #[error("the database: {0}")]
-    Store(#[from] amend_studio::StudioError),
+    Store(#[from] amend_study::StudyError),
 }
 
 /// `Result` with [`BridgeError`].

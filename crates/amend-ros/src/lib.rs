@@ -29,3 +29,7 @@ pub use bridge::{Bridge, Event, Output};
 pub use config::BridgeConfig;
 pub use error::{BridgeError, Result};
 pub use run::{Summary, run};
+
+/// The ROS 1 client library the transport is built on, for programs (the bridge's test among
+/// them) that speak to the same ROS graph without depending on it themselves.
+pub use roslibrust;

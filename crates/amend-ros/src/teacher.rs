@@ -14,7 +14,7 @@ use amend_core::{Correction, Interpretation, Interpreter, Learner, LearnerSpec, 
 use amend_learn::{BeliefState, Reference, SceneTask, Score, Task, step_interpreted};
 use amend_plan::{Status, TaskSettings};
 use amend_robot::{Robot, Scene};
-use amend_studio::store::{CorrectionRow, NewBlock, NewSession, PlanRow, Store};
+use amend_study::store::{CorrectionRow, NewBlock, NewSession, PlanRow, Store};
 use serde::Serialize;
 
 use crate::config::BridgeConfig;
@@ -100,7 +100,7 @@ impl Teacher {
                 robot.joint_names().join(", ")
             )));
         }
-        let (scene_name, scene_toml) = amend_studio::resolve_scene(&config.arm.scene, None)
+        let (scene_name, scene_toml) = amend_study::resolve_scene(&config.arm.scene, None)
             .map_err(|e| setup(format!("arm.scene: {e}")))?;
         let scene = Scene::from_toml_str(&scene_toml, &robot)
             .map_err(|e| setup(format!("scene {scene_name}: {e}")))?;

@@ -8,6 +8,7 @@ mod error;
 pub mod experiment;
 pub mod figures;
 pub mod in_memory;
+pub mod machine;
 pub mod median;
 pub mod optima;
 pub mod planning_set;

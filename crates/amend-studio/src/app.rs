@@ -1,7 +1,7 @@
 //! The server's state: the protocol, the scenes, the database and the live sessions.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use tokio::sync::Mutex as AsyncMutex;
@@ -10,7 +10,8 @@ use crate::error::{Result, StudioError};
 use crate::protocol::Protocol;
 use crate::session::Session;
 use crate::store::Store;
-use crate::world::{SceneWorld, builtin_scene};
+use crate::world::SceneWorld;
+use amend_study::resolve_scene;
 
 /// How to start the studio.
 #[derive(Debug, Clone)]
@@ -55,25 +56,6 @@ impl std::fmt::Debug for App {
     }
 }
 
-/// A scene's name and TOML: a built-in study scene, or a file (relative to `dir`).
-pub fn resolve_scene(entry: &str, dir: Option<&Path>) -> Result<(String, String)> {
-    if let Some(text) = builtin_scene(entry) {
-        return Ok((entry.to_string(), text.to_string()));
-    }
-    let path = match dir {
-        Some(dir) => dir.join(entry),
-        None => PathBuf::from(entry),
-    };
-    let text = std::fs::read_to_string(&path).map_err(|source| StudioError::Io {
-        context: format!(
-            "scene '{entry}' is not a built-in scene (study-wide, study-conflict, prior-art, practice, study-wide-taught, study-conflict-taught) and {} cannot be read",
-            path.display()
-        ),
-        source,
-    })?;
-    Ok((entry.to_string(), text))
-}
-
 impl App {
     /// Loads the scenes (planning each one's goal) and opens the database.
     pub fn new(config: StudioConfig) -> Result<Self> {
@@ -93,12 +75,20 @@ impl App {
         let study_worlds = protocol
             .scenes
             .iter()
-            .map(|s| resolve_scene(s, dir).and_then(&mut load))
+            .map(|s| {
+                resolve_scene(s, dir)
+                    .map_err(StudioError::from)
+                    .and_then(&mut load)
+            })
             .collect::<Result<Vec<_>>>()?;
         let practice_world = protocol
             .practice
             .as_ref()
-            .map(|p| resolve_scene(&p.scene, dir).and_then(&mut load))
+            .map(|p| {
+                resolve_scene(&p.scene, dir)
+                    .map_err(StudioError::from)
+                    .and_then(&mut load)
+            })
             .transpose()?;
         let explore = config.explore_scene.as_deref().unwrap_or("study-wide");
         let explore_world = load(resolve_scene(explore, None)?)?;

@@ -101,16 +101,28 @@ pub enum StudioError {
     },
 }
 
+impl From<amend_study::StudyError> for StudioError {
+    /// The study's errors keep their kind, and with it their HTTP status.
+    fn from(e: amend_study::StudyError) -> Self {
+        use amend_study::StudyError as S;
+        match e {
+            S::BadRequest(m) => StudioError::BadRequest(m),
+            S::NotFound(m) => StudioError::NotFound(m),
+            S::Conflict(m) => StudioError::Conflict(m),
+            S::Protocol { file, message } => StudioError::Protocol { file, message },
+            S::Database { context, source } => StudioError::Database { context, source },
+            S::Corrupt(m) => StudioError::Corrupt(m),
+            S::Io { context, source } => StudioError::Io { context, source },
+            S::Learn(e) => StudioError::Learn(e),
+            other => StudioError::Corrupt(other.to_string()),
+        }
+    }
+}
+
 /// The result type of the studio.
 pub type Result<T, E = StudioError> = std::result::Result<T, E>;
 
 impl StudioError {
-    /// Wraps an SQLite error with what was being done.
-    pub(crate) fn db(context: impl Into<String>) -> impl FnOnce(rusqlite::Error) -> StudioError {
-        let context = context.into();
-        move |source| StudioError::Database { context, source }
-    }
-
     /// The HTTP status this error answers with.
     pub fn status(&self) -> StatusCode {
         match self {

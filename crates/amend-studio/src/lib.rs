@@ -14,11 +14,10 @@
 //!
 //! In study mode a protocol ([`Protocol`], TOML) sets the paper's design: norms within subjects
 //! in counterbalanced order, location instruction and scene between subjects by balanced
-//! assignment ([`assignment`]), the optimal trajectory first, at most five corrections per norm,
-//! two ratings per correction and six statements per norm. Every event goes to SQLite as it
-//! happens ([`store`]); [`export`] writes tidy CSV and [`analysis`] the per-condition means, a
-//! repeated-measures ANOVA on the norm, and the paper's factorial design (a split-plot ANOVA,
-//! partial eta squared, the order term, Tukey HSD).
+//! assignment, the optimal trajectory first, at most five corrections per norm, two ratings
+//! per correction and six statements per norm. Every event goes to SQLite as it happens. The
+//! study itself (protocol, assignment, store, export, analysis) is `amend-study`, below this
+//! crate: the studio is the page, its server and its live sessions on top.
 //!
 //! The server ([`routes::router`]) validates every request, caps bodies, serves only the page's
 //! embedded files and, by default, listens on loopback only; beyond loopback every request
@@ -26,20 +25,12 @@
 #![warn(missing_docs)]
 
 pub mod access;
-pub mod analysis;
 mod app;
 pub mod assets;
-pub mod assignment;
-mod checkpoint;
 mod error;
-pub mod export;
 mod extract;
-pub mod intake;
-pub mod protocol;
 pub mod routes;
 pub mod session;
-pub mod store;
-pub mod study_data;
 pub mod world;
 
 use std::future::Future;
@@ -47,9 +38,13 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 
 pub use access::{Access, AccessToken, HostCheck};
-pub use app::{App, StudioConfig, resolve_scene};
+pub use amend_study::{Instruction, PAPER_PROTOCOL, Protocol, resolve_scene};
+pub use app::{App, StudioConfig};
 pub use error::{Result, StudioError};
-pub use protocol::{Instruction, PAPER_PROTOCOL, Protocol};
+
+// The study below the page (its protocol, assignment, intake and store: `amend-study`), under the
+// names the studio's modules use for them.
+use amend_study::{assignment, intake, protocol, store};
 pub use routes::router;
 
 /// Serves the studio on a loopback `listener` until `shutdown` completes, accepting only the

@@ -9,10 +9,10 @@ mod common;
 
 use std::net::{IpAddr, SocketAddr, UdpSocket};
 
-use amend_studio::assignment;
 use amend_studio::routes::experimenter::may_enter;
-use amend_studio::store::{MIGRATIONS, SCHEMA, SCHEMA_VERSION};
 use amend_studio::{Access, AccessToken, Protocol};
+use amend_study::assignment;
+use amend_study::store::{MIGRATIONS, SCHEMA, SCHEMA_VERSION};
 use common::{Server, app, send, serve, token_of};
 use serde_json::{Value, json};
 use tempfile::TempDir;
@@ -432,8 +432,8 @@ async fn a_voided_session_leaves_the_balance_and_its_cell_goes_to_the_next() {
     assert_eq!(stored[2].0, "V3");
     assert_eq!(stored[2].1, voided_cell);
     // The analysis (and the export, which reads the same) leaves it out; the database keeps it.
-    let conn = amend_studio::study_data::open_existing(&db_path(&dir)).unwrap();
-    let analysed: Vec<String> = amend_studio::study_data::load(&conn)
+    let conn = amend_study::study_data::open_existing(&db_path(&dir)).unwrap();
+    let analysed: Vec<String> = amend_study::study_data::load(&conn)
         .unwrap()
         .into_iter()
         .map(|p| p.participant)

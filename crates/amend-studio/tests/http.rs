@@ -290,8 +290,8 @@ async fn a_study_session_from_goal_to_done() {
 
     // Everything is in the database, and the export has it.
     let conn =
-        amend_studio::study_data::open_existing(&studio.dir.path().join("study.sqlite")).unwrap();
-    let data = amend_studio::study_data::load(&conn).unwrap();
+        amend_study::study_data::open_existing(&studio.dir.path().join("study.sqlite")).unwrap();
+    let data = amend_study::study_data::load(&conn).unwrap();
     assert_eq!(data.len(), 1);
     assert!(data[0].finished());
     for block in &data[0].blocks {
@@ -302,7 +302,7 @@ async fn a_study_session_from_goal_to_done() {
         assert!(!block.stopped_early);
     }
     let mut csv = Vec::new();
-    let rows = amend_studio::export::write_csv(&data, &mut csv).unwrap();
+    let rows = amend_study::export::write_csv(&data, &mut csv).unwrap();
     let csv = String::from_utf8(csv).unwrap();
     assert_eq!(csv.lines().count(), rows + 1);
     assert!(csv.starts_with("participant,session,protocol,scene,instruction,cell,position,label,norm,iteration,measure,value\n"));
@@ -1226,14 +1226,14 @@ async fn an_adaptive_part_asks_and_resumes_with_the_same_belief() {
                 )
                 .await;
             let conn =
-                amend_studio::study_data::open_existing(&studio.dir.path().join("study.sqlite"))
+                amend_study::study_data::open_existing(&studio.dir.path().join("study.sqlite"))
                     .unwrap();
-            let data = amend_studio::study_data::load(&conn).unwrap();
+            let data = amend_study::study_data::load(&conn).unwrap();
             let block = &data[0].blocks[0];
             assert_eq!(block.beliefs.len(), 3);
             assert_eq!(block.answers.len(), 3);
             let mut csv = Vec::new();
-            amend_studio::export::write_csv(&data, &mut csv).unwrap();
+            amend_study::export::write_csv(&data, &mut csv).unwrap();
             let csv = String::from_utf8(csv).unwrap();
             let (chosen, over, _, after) = &runs[0].1[0];
             let after_first = after.as_ref().unwrap()[1];
@@ -1243,7 +1243,7 @@ async fn an_adaptive_part_asks_and_resumes_with_the_same_belief() {
             );
             assert!(csv.contains(&format!(",1,chose:{chosen},1\n")), "{csv}");
             assert!(csv.contains(&format!(",1,chose:{over},0\n")), "{csv}");
-            let text = amend_studio::analysis::analyze(&data).to_string();
+            let text = amend_study::analysis::analyze(&data).to_string();
             assert!(
                 text.contains("queries: which interpretation participants meant, 3 answers"),
                 "{text}"
@@ -1449,7 +1449,7 @@ async fn a_version_1_database_is_migrated() {
     let version: i64 = conn
         .query_row("PRAGMA user_version", [], |r| r.get(0))
         .unwrap();
-    assert_eq!(version, amend_studio::store::SCHEMA_VERSION);
+    assert_eq!(version, amend_study::store::SCHEMA_VERSION);
     let columns: Vec<String> = conn
         .prepare("SELECT name FROM pragma_table_info('corrections')")
         .unwrap()
@@ -1471,7 +1471,7 @@ async fn a_version_1_database_is_migrated() {
     assert!(
         err.contains(&format!(
             "has schema version 9, this studio reads version {}",
-            amend_studio::store::SCHEMA_VERSION
+            amend_study::store::SCHEMA_VERSION
         )),
         "{err}"
     );

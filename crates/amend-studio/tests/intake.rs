@@ -6,7 +6,7 @@
 mod common;
 
 use amend_studio::Protocol;
-use amend_studio::store::{CASE_INSENSITIVE_LABELS, MIGRATIONS, SCHEMA, SCHEMA_VERSION};
+use amend_study::store::{CASE_INSENSITIVE_LABELS, MIGRATIONS, SCHEMA, SCHEMA_VERSION};
 use common::{Server, token_of};
 use serde_json::{Value, json};
 use tempfile::TempDir;
@@ -178,10 +178,10 @@ async fn consent_and_demographics_are_checked_stored_once_and_exported() {
     assert!(resumed["intake"].is_null());
 
     // The export: per participant, consented and one row per answer, block columns empty.
-    let conn = amend_studio::study_data::open_existing(&dir.path().join("study.sqlite")).unwrap();
-    let people = amend_studio::study_data::load(&conn).unwrap();
+    let conn = amend_study::study_data::open_existing(&dir.path().join("study.sqlite")).unwrap();
+    let people = amend_study::study_data::load(&conn).unwrap();
     let mut csv = Vec::new();
-    amend_studio::export::write_csv(&people, &mut csv).unwrap();
+    amend_study::export::write_csv(&people, &mut csv).unwrap();
     let text = String::from_utf8(csv).unwrap();
     let intake_lines: Vec<&str> = text
         .lines()

@@ -205,15 +205,15 @@ async fn the_practice_round_comes_first_and_is_not_analysed() {
     assert_eq!(corrections, [[Sql::Integer(0)], [Sql::Integer(1)]]);
 
     // The export: part A at position 0, nothing of the practice; its frame time the median.
-    let conn = amend_studio::study_data::open_existing(&dir.path().join("study.sqlite")).unwrap();
-    let data = amend_studio::study_data::load(&conn).unwrap();
+    let conn = amend_study::study_data::open_existing(&dir.path().join("study.sqlite")).unwrap();
+    let data = amend_study::study_data::load(&conn).unwrap();
     assert_eq!(data[0].blocks.len(), 2);
     assert_eq!(data[0].blocks[0].position, 0);
     assert_eq!(data[0].blocks[0].label, "A");
     assert_eq!(data[0].blocks[0].waypoints, [5]);
     assert_eq!(data[0].blocks[0].effort.corrections[0].frame_ms, Some(31.0));
     let mut csv = Vec::new();
-    amend_studio::export::write_csv(&data, &mut csv).unwrap();
+    amend_study::export::write_csv(&data, &mut csv).unwrap();
     let csv = String::from_utf8(csv).unwrap();
     assert!(!csv.contains("rbf:3") && !csv.contains("practice"), "{csv}");
     let measure = |name: &str| -> Vec<String> {

@@ -2,7 +2,6 @@
 //! libraries and prints; all the work is in the crates.
 
 mod commands;
-mod machine;
 mod timing;
 
 use std::process::ExitCode;

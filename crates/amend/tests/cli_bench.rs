@@ -23,3 +23,37 @@ fn every_timing_benchmark_refuses_a_bad_budget() {
         }
     }
 }
+
+/// The planner's status is written by its stable name (`converged`, ...), as the results CSV and
+/// the studio's database write it, never as a Rust Debug string.
+#[test]
+fn bench_plan_writes_each_status_by_its_name() {
+    let out = Command::cargo_bin("amend")
+        .unwrap()
+        .args(["bench", "plan", "--budget=0.001", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = report["study_task"].as_array().expect("study_task rows");
+    assert!(!rows.is_empty());
+    let names = [
+        "converged",
+        "iteration-limit",
+        "infeasible",
+        "infeasible-start",
+        "infeasible-goal",
+        "numerical-failure",
+    ];
+    for row in rows {
+        let status = row["status"].as_str().expect("a status string");
+        assert!(
+            names.contains(&status),
+            "status {status:?} is not a Status name"
+        );
+    }
+}

@@ -5,9 +5,9 @@
 
 use std::path::Path;
 
-use amend_studio::analysis::analyze;
-use amend_studio::store::Store;
-use amend_studio::study_data::{load, open_existing};
+use amend_study::analysis::analyze;
+use amend_study::store::Store;
+use amend_study::study_data::{load, open_existing};
 use assert_cmd::Command;
 use rusqlite::{Connection, params};
 

@@ -104,12 +104,12 @@ fn experiment_config() {
     });
 }
 
-const STUDY_PROTOCOL_SEEDS: &[&str] = &[include_str!("../../amend-studio/protocols/paper.toml")];
+const STUDY_PROTOCOL_SEEDS: &[&str] = &[include_str!("../../amend-study/protocols/paper.toml")];
 
 #[test]
 fn study_protocol() {
     run("study_protocol", STUDY_PROTOCOL_SEEDS, |text| {
-        said(amend_studio::protocol::Protocol::from_toml_str(&text, "fuzz.toml").map(|_| ()))?;
+        said(amend_study::protocol::Protocol::from_toml_str(&text, "fuzz.toml").map(|_| ()))?;
         Ok(())
     });
 }

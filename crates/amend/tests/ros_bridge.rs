@@ -23,7 +23,7 @@ use amend_learn::{SceneTask, Task};
 use amend_plan::TaskSettings;
 use amend_robot::{Robot, Scene};
 use amend_ros::messages::{std_msgs, trajectory_msgs};
-use roslibrust::ros1::{NodeHandle, Publisher};
+use amend_ros::roslibrust::ros1::{NodeHandle, Publisher};
 use serde_json::Value;
 
 /// A child process, killed when the test lets go of it.

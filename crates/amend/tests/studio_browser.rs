@@ -617,7 +617,7 @@ fn browser() -> Option<(PathBuf, String)> {
 
 /// Participants per cell of `protocol` in `db`, voided sessions left out, counted here.
 fn counts_without_voided(db: &Connection, protocol: &amend_studio::Protocol) -> Vec<usize> {
-    let mut counts = vec![0; amend_studio::assignment::cells(protocol).len()];
+    let mut counts = vec![0; amend_study::assignment::cells(protocol).len()];
     let mut rows = db
         .prepare("SELECT cell FROM sessions WHERE mode = 'study' AND voided_at IS NULL")
         .unwrap();
@@ -753,7 +753,7 @@ fn the_experimenter_page_in_a_real_browser() {
     // marked for the next participant as the assignment gives for them.
     let protocol = amend_studio::Protocol::paper();
     let counts = counts_without_voided(&db, &protocol);
-    let next = amend_studio::assignment::next(&protocol, &counts).cell;
+    let next = amend_study::assignment::next(&protocol, &counts).cell;
     let voided_cell: i64 = db
         .query_row(
             "SELECT cell FROM sessions WHERE token = ?1",

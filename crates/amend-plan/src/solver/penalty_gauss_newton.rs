@@ -9,8 +9,9 @@
 
 use amend_core::Trajectory;
 
-use super::{BestFeasible, Layout, Outcome};
+use super::{BestFeasible, Outcome};
 use crate::band::BandMatrix;
+use crate::layout::Layout;
 use crate::objective::{Evaluation, evaluate};
 use crate::problem::{ConstraintRows, Problem};
 use crate::settings::Settings;

@@ -14,7 +14,8 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 
-use super::{BestFeasible, Layout, Outcome};
+use super::{BestFeasible, Outcome};
+use crate::layout::Layout;
 use crate::objective::{Evaluation, evaluate};
 use crate::problem::{ConstraintRows, Problem};
 use crate::settings::Settings;

@@ -15,12 +15,13 @@ mod table;
 
 use std::sync::Arc;
 
+pub use crate::integration::Integration;
 pub use cup::CupTilt;
 pub use efficiency::Efficiency;
 pub use keep_away::{KeepAway, KeepAwayFrom};
 pub use over_table::OverTable;
 pub use proximity::Proximity;
-pub use samples::{Integration, TipSamples};
+pub use samples::TipSamples;
 pub use table::TableHeight;
 
 use amend_core::Trajectory;

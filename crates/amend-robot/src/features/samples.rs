@@ -10,20 +10,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::integration::Integration;
 use crate::robot::Robot;
-
-/// What the path features integrate over.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum Integration {
-    /// Time, the trajectory's parameter (evenly timed waypoints): the paper's features. Moving
-    /// faster past an object lowers its cost without leaving the path.
-    #[default]
-    Time,
-    /// The tip's path length, divided by the straight distance from the start's tip to the
-    /// goal's (a constant of the task, so values stay near the time integral's): re-timing
-    /// along the same path changes nothing, only the path does.
-    PathLength,
-}
 
 /// Tip samples of one trajectory; a reusable buffer.
 #[derive(Debug, Clone)]

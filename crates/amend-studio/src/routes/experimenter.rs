@@ -26,6 +26,7 @@ use crate::error::{Result, StudioError};
 use crate::extract::{JsonBody, Token};
 use crate::session::with_store;
 use crate::store::{Event, LatestDrag, Note, StudySession};
+use amend_study::StudyError;
 
 /// Events the live view shows, newest first.
 pub const LIVE_EVENTS: usize = 25;
@@ -183,7 +184,7 @@ async fn overview(State(app): State<Arc<App>>) -> Result<Json<Overview>> {
     let overview = blocking(move || {
         let protocol = &worker.protocol;
         let (sessions, counts, label_clashes) = with_store(&worker.store, |s| {
-            Ok((
+            Ok::<_, StudyError>((
                 s.study_sessions()?,
                 s.cell_counts(&protocol.name)?,
                 s.label_clashes()?,
@@ -223,7 +224,7 @@ async fn overview(State(app): State<Arc<App>>) -> Result<Json<Overview>> {
 
 fn live_view(app: &App, token: &str) -> Result<LiveView> {
     with_store(&app.store, |s| {
-        Ok(LiveView {
+        Ok::<_, StudyError>(LiveView {
             session: s.study_session(token)?,
             events: s.events(token, LIVE_EVENTS)?,
             notes: s.notes(token)?,

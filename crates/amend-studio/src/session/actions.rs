@@ -133,7 +133,7 @@ impl Session {
     /// The norm a request asks for: its own in exploration, the block's in a study.
     fn norm_for(&self, asked: Option<&str>) -> Result<&NamedNorm> {
         match (self.mode, asked) {
-            (Mode::Explore, Some(name)) => self.protocol.explore_norm(name),
+            (Mode::Explore, Some(name)) => Ok(self.protocol.explore_norm(name)?),
             (Mode::Explore, None) => Err(StudioError::BadRequest(format!(
                 "norm is missing: name one of {}",
                 self.protocol
@@ -625,7 +625,7 @@ impl Session {
                     "preview {id} is not one of this session's previews"
                 )));
             }
-            s.insert_timing(
+            Ok(s.insert_timing(
                 self.id,
                 &TimingRow {
                     kind,
@@ -633,7 +633,7 @@ impl Session {
                     presented_ms: request.presented_ms,
                     preview: request.preview,
                 },
-            )
+            )?)
         })
     }
 }

@@ -29,7 +29,6 @@ mod view;
 use std::sync::{Arc, Mutex};
 
 use amend_core::{Belief, Goal, Interpreter, Learner, Trajectory};
-use serde::Serialize;
 
 pub use actions::{
     AnswerRequest, CorrectRequest, DragAnswer, DragRequest, RatingsRequest, ServerTimes,
@@ -42,24 +41,9 @@ use crate::error::{Result, StudioError};
 use crate::protocol::{Instruction, NamedNorm, Protocol};
 use crate::store::{Store, StoredObservation, StoredQuery, StoredSession};
 use crate::world::SceneWorld;
+use amend_study::StudyError;
 
-/// Where a session is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Phase {
-    /// Showing the optimal trajectory before a block's corrections.
-    Goal,
-    /// Waiting for a correction (or "It's right now").
-    Correct,
-    /// Waiting for the two ratings of the last correction.
-    Rate,
-    /// Waiting for the answer to "which one did you mean?" about the last correction.
-    Ask,
-    /// Waiting for the block's statements.
-    Statements,
-    /// Every block is done.
-    Done,
-}
+pub use amend_study::Phase;
 
 /// Study or free exploration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -167,7 +151,7 @@ impl SessionLearner {
         if self.norm == norm.name {
             Ok(self.interpreter.clone())
         } else {
-            norm.start()
+            Ok(norm.start()?)
         }
     }
 
@@ -311,14 +295,14 @@ pub struct Session {
 
 /// Runs `f` on the store, whatever a panicking holder left behind (every write is a
 /// transaction, so the database itself is consistent).
-pub(crate) fn with_store<R>(
+pub(crate) fn with_store<R, E: Into<StudioError>>(
     store: &Mutex<Store>,
-    f: impl FnOnce(&mut Store) -> Result<R>,
+    f: impl FnOnce(&mut Store) -> std::result::Result<R, E>,
 ) -> Result<R> {
     let mut guard = store
         .lock()
         .unwrap_or_else(|poisoned| poisoned.into_inner());
-    f(&mut guard)
+    f(&mut guard).map_err(Into::into)
 }
 
 impl Session {
@@ -414,7 +398,7 @@ impl Session {
                 Some(i) if !rated => s.correction(id, block, i)?,
                 _ => None,
             };
-            Ok((latest, rated, corrected, s.observations(id, block)?))
+            Ok::<_, StudioError>((latest, rated, corrected, s.observations(id, block)?))
         })?;
         let state = &stored.blocks[block];
         // A query is pending if the latest correction raised one that is not answered.
@@ -455,7 +439,7 @@ impl Session {
                 latest.weights
             )));
         }
-        let intake_given = with_store(store, |s| Ok(s.intake(id)?.is_some()))?;
+        let intake_given = with_store(store, |s| Ok::<_, StudyError>(s.intake(id)?.is_some()))?;
         Ok(Session {
             id,
             token: stored.token,

@@ -11,6 +11,10 @@ pub mod numbers;
 pub mod plan;
 pub mod propagation;
 pub mod robot_arg;
+#[cfg(feature = "ros")]
+pub mod ros;
+#[cfg(not(feature = "ros"))]
+#[path = "ros_absent.rs"]
 pub mod ros;
 pub mod scene_arg;
 pub mod sim;

@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
-use amend_studio::study_data::{load, open_existing};
-use amend_studio::{analysis, export};
+use amend_study::study_data::{load, open_existing};
+use amend_study::{analysis, export};
 use anyhow::{Context, Result};
 
 /// Export or analyse the results of a user study run with `amend studio`.

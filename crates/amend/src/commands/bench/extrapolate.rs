@@ -6,8 +6,8 @@ use anyhow::Result;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-use crate::machine::Machine;
 use crate::timing::{Measurement, measure};
+use amend_sim::machine::Machine;
 
 /// Time extrapolation of one correction for every built-in norm.
 ///

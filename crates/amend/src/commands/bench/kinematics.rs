@@ -12,8 +12,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::machine::Machine;
 use crate::timing::{Measurement, measure};
+use amend_sim::machine::Machine;
 
 /// Time the kinematics and the features on the built-in JACO2.
 ///

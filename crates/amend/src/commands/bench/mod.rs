@@ -4,21 +4,20 @@ pub mod extrapolate;
 pub mod kinematics;
 pub mod plan;
 pub mod sim;
-pub mod studio;
 
 use std::time::Duration;
 
 use anyhow::Result;
 use serde::Serialize;
 
-/// Benchmarks (run them on a release build: `cargo run --release -- bench ...`).
+/// Benchmarks (run them on a release build: `cargo run --release -- bench ...`). The studio
+/// under load has a harness of its own: `cargo run --release -p amend-bench -- studio`.
 #[derive(Debug, clap::Subcommand)]
 pub enum Bench {
     Extrapolate(extrapolate::Args),
     Kinematics(kinematics::Args),
     Plan(plan::Args),
     Sim(sim::Args),
-    Studio(studio::Args),
 }
 
 /// Runs the chosen benchmark.
@@ -28,7 +27,6 @@ pub fn run(bench: Bench) -> Result<()> {
         Bench::Kinematics(args) => kinematics::run(args),
         Bench::Plan(args) => plan::run(args),
         Bench::Sim(args) => sim::run(args),
-        Bench::Studio(args) => studio::run(args),
     }
 }
 

@@ -13,8 +13,8 @@ use amend_sim::robot_world::RobotWorld;
 use anyhow::Result;
 use serde::Serialize;
 
-use crate::machine::Machine;
 use crate::timing::{Measurement, measure};
+use amend_sim::machine::Machine;
 
 /// Time the planner: the study task at several waypoint counts, and both solvers on the set.
 ///
@@ -93,7 +93,7 @@ pub fn run(args: Args) -> Result<()> {
                 time,
                 iterations: once.iterations,
                 cost: once.cost.total,
-                status: format!("{:?}", once.status),
+                status: once.status.name().to_string(),
             });
         }
     }

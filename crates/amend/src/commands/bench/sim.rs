@@ -8,7 +8,7 @@ use amend_sim::sweep::{Quiet, Stats};
 use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::machine::Machine;
+use amend_sim::machine::Machine;
 
 /// Time a simulation study end to end, on all cores and on one.
 ///

@@ -1,7 +1,7 @@
 //! What the experimenter's view reads and writes: every study session with its cell and
 //! progress, a session's latest events, voiding and restoring a session, and notes.
 //!
-//! A session's phase is read off its rows here by the rule [`crate::session::Session::resume`]
+//! A session's phase is read off its rows here by the rule the studio's `Session::resume`
 //! rebuilds a live session with (first unfinished part; goal until started; rate while the
 //! last correction lacks its ratings; ask while its query is unanswered; statements once
 //! stopped; else correct), so that listing thirty sessions every second resumes none of them.
@@ -11,8 +11,8 @@ use rusqlite::{OptionalExtension, params};
 use serde::Serialize;
 
 use super::Store;
-use crate::error::{Result, StudioError};
-use crate::session::Phase;
+use crate::error::{Result, StudyError};
+use crate::phase::Phase;
 
 /// A study session as the experimenter sees it.
 #[derive(Debug, Clone, Serialize)]
@@ -97,7 +97,7 @@ impl NoteKind {
             "note" => Ok(NoteKind::Note),
             "void" => Ok(NoteKind::Void),
             "restore" => Ok(NoteKind::Restore),
-            other => Err(StudioError::Corrupt(format!("a note of kind '{other}'"))),
+            other => Err(StudyError::Corrupt(format!("a note of kind '{other}'"))),
         }
     }
 }
@@ -253,12 +253,12 @@ impl Store {
                 .prepare(&format!(
                     "SELECT {SESSION_COLUMNS} FROM sessions WHERE mode = 'study' ORDER BY id DESC"
                 ))
-                .map_err(StudioError::db("list the study sessions"))?;
+                .map_err(StudyError::db("list the study sessions"))?;
             statement
                 .query_map([], row)
-                .map_err(StudioError::db("list the study sessions"))?
+                .map_err(StudyError::db("list the study sessions"))?
                 .collect::<rusqlite::Result<Vec<_>>>()
-                .map_err(StudioError::db("list the study sessions"))?
+                .map_err(StudyError::db("list the study sessions"))?
         };
         rows.into_iter().map(|r| self.complete(r)).collect()
     }
@@ -275,10 +275,10 @@ impl Store {
                 row,
             )
             .optional()
-            .map_err(StudioError::db("load a study session"))?;
+            .map_err(StudyError::db("load a study session"))?;
         match found {
             Some(r) => self.complete(r),
-            None => Err(StudioError::NotFound(format!(
+            None => Err(StudyError::NotFound(format!(
                 "no study session '{token}' (exploration sessions are not part of the study)"
             ))),
         }
@@ -292,9 +292,9 @@ impl Store {
                 |r| r.get(0),
             )
             .optional()
-            .map_err(StudioError::db("look up a study session"))?
+            .map_err(StudyError::db("look up a study session"))?
             .ok_or_else(|| {
-                StudioError::NotFound(format!(
+                StudyError::NotFound(format!(
                     "no study session '{token}' (exploration sessions are not part of the study)"
                 ))
             })
@@ -302,7 +302,7 @@ impl Store {
 
     /// A session's row with its blocks, progress, latest activity and number of notes.
     fn complete(&self, r: Row) -> Result<StudySession> {
-        let db = |what: &'static str| StudioError::db(format!("read the progress of {what}"));
+        let db = |what: &'static str| StudyError::db(format!("read the progress of {what}"));
         let blocks = {
             let mut statement = self
                 .conn
@@ -327,7 +327,7 @@ impl Store {
                 .map_err(db("a session"))?
         };
         if blocks.is_empty() {
-            return Err(StudioError::Corrupt(format!(
+            return Err(StudyError::Corrupt(format!(
                 "session {} has no parts",
                 r.token
             )));
@@ -397,7 +397,7 @@ impl Store {
             instruction: r.instruction,
             cell: r
                 .cell
-                .map(|c| usize::try_from(c).map_err(|_| StudioError::Corrupt(format!("cell {c}"))))
+                .map(|c| usize::try_from(c).map_err(|_| StudyError::Corrupt(format!("cell {c}"))))
                 .transpose()?,
             order: blocks
                 .into_iter()
@@ -422,7 +422,7 @@ impl Store {
         let mut statement = self
             .conn
             .prepare(EVENTS)
-            .map_err(StudioError::db("read a session's events"))?;
+            .map_err(StudyError::db("read a session's events"))?;
         let rows = statement
             .query_map(params![id, limit as i64], |r| {
                 let block = r.get::<_, Option<i64>>(2)?.map(|b| b as usize);
@@ -435,9 +435,9 @@ impl Store {
                     detail: r.get(4)?,
                 })
             })
-            .map_err(StudioError::db("read a session's events"))?;
+            .map_err(StudyError::db("read a session's events"))?;
         rows.collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(StudioError::db("read a session's events"))
+            .map_err(StudyError::db("read a session's events"))
     }
 
     /// How many practice blocks the session `id` has (0 or 1, always first).
@@ -449,7 +449,7 @@ impl Store {
                 |r| r.get::<_, i64>(0),
             )
             .map(|n| n as usize)
-            .map_err(StudioError::db("count a session's practice rounds"))
+            .map_err(StudyError::db("count a session's practice rounds"))
     }
 
     /// The latest drag of the study session with `token`, if it has one.
@@ -465,7 +465,7 @@ impl Store {
                 |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
             )
             .optional()
-            .map_err(StudioError::db("read a session's latest drag"))?;
+            .map_err(StudyError::db("read a session's latest drag"))?;
         row.map(|(block, iteration, waypoint, cup, at)| {
             Ok(LatestDrag {
                 part: part_of(block as usize, practice),
@@ -486,7 +486,7 @@ impl Store {
         let mut statement = self
             .conn
             .prepare("SELECT kind, text, created_at FROM notes WHERE session_id = ?1 ORDER BY id")
-            .map_err(StudioError::db("read a session's notes"))?;
+            .map_err(StudyError::db("read a session's notes"))?;
         let rows = statement
             .query_map([id], |r| {
                 Ok((
@@ -495,9 +495,9 @@ impl Store {
                     r.get::<_, String>(2)?,
                 ))
             })
-            .map_err(StudioError::db("read a session's notes"))?
+            .map_err(StudyError::db("read a session's notes"))?
             .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(StudioError::db("read a session's notes"))?;
+            .map_err(StudyError::db("read a session's notes"))?;
         rows.into_iter()
             .map(|(kind, text, created_at)| {
                 Ok(Note {
@@ -517,7 +517,7 @@ impl Store {
                 "INSERT INTO notes (session_id, kind, text) VALUES (?1, ?2, ?3)",
                 params![id, NoteKind::Note.as_str(), text],
             )
-            .map_err(StudioError::db("add a note"))?;
+            .map_err(StudyError::db("add a note"))?;
         Ok(())
     }
 
@@ -541,14 +541,14 @@ impl Store {
                 [id],
             )
         }
-        .map_err(StudioError::db("void or restore a session"))?;
+        .map_err(StudyError::db("void or restore a session"))?;
         if changed != 1 {
             let when: Option<String> = tx
                 .query_row("SELECT voided_at FROM sessions WHERE id = ?1", [id], |r| {
                     r.get(0)
                 })
-                .map_err(StudioError::db("look up a void"))?;
-            return Err(StudioError::Conflict(match when {
+                .map_err(StudyError::db("look up a void"))?;
+            return Err(StudyError::Conflict(match when {
                 Some(at) => format!("session {token} is voided already (since {at})"),
                 None => format!("session {token} is not voided: there is nothing to restore"),
             }));
@@ -562,7 +562,7 @@ impl Store {
             "INSERT INTO notes (session_id, kind, text) VALUES (?1, ?2, ?3)",
             params![id, kind.as_str(), reason],
         )
-        .map_err(StudioError::db("note a void"))?;
+        .map_err(StudyError::db("note a void"))?;
         Self::commit(tx, "a void")
     }
 }

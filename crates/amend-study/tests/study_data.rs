@@ -5,11 +5,11 @@
 
 use std::path::{Path, PathBuf};
 
-use amend_studio::analysis::factorial::Outcome;
-use amend_studio::analysis::{MeasureResult, analyze};
-use amend_studio::export::write_csv;
-use amend_studio::store::Store;
-use amend_studio::study_data::{load, open_existing};
+use amend_study::analysis::factorial::Outcome;
+use amend_study::analysis::{MeasureResult, analyze};
+use amend_study::export::write_csv;
+use amend_study::store::Store;
+use amend_study::study_data::{load, open_existing};
 use rusqlite::{Connection, params};
 
 /// A database with the studio's schema (every migration run) and nothing in it.

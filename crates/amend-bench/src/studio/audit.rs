@@ -222,8 +222,8 @@ mod tests {
     fn database(dir: &Path) -> std::path::PathBuf {
         let path = dir.join("studio.sqlite");
         let conn = Connection::open(&path).unwrap();
-        conn.execute_batch(amend_studio::store::SCHEMA).unwrap();
-        for (_, migration) in amend_studio::store::MIGRATIONS {
+        conn.execute_batch(amend_study::store::SCHEMA).unwrap();
+        for (_, migration) in amend_study::store::MIGRATIONS {
             conn.execute_batch(migration).unwrap();
         }
         conn.execute_batch(

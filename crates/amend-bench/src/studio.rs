@@ -1,4 +1,4 @@
-//! `amend bench studio`: the studio under load. A server of its own on loopback, N simulated
+//! `amend-bench studio`: the studio under load. A server of its own on loopback, N simulated
 //! participants at once for S seconds, then the latencies, the errors and the events lost.
 
 mod api;
@@ -18,7 +18,7 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::machine::Machine;
+use amend_sim::machine::Machine;
 use api::Api;
 use audit::{Audit, Events};
 use latency::{Latency, split_by_overlap};
@@ -62,9 +62,9 @@ const MESSAGES_SHOWN: usize = 5;
 /// release build.
 ///
 /// Examples:
-///   amend bench studio                                  # 50 sessions for 60 s
-///   amend bench studio --sessions 10 --seconds 20 --json
-///   amend bench studio --db load.sqlite                 # keep the database to look at
+///   amend-bench studio                                  # 50 sessions for 60 s
+///   amend-bench studio --sessions 10 --seconds 20 --json
+///   amend-bench studio --db load.sqlite                 # keep the database to look at
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment)]
 pub struct Args {
@@ -207,9 +207,9 @@ pub fn run(args: Args) -> Result<()> {
     let audit = audit::check(db.path(), &acknowledged)?;
     let report = report(&args, logs, audit, busy);
     if args.json {
-        return super::print_json(&report);
+        return crate::print_all(&serde_json::to_string_pretty(&report)?);
     }
-    crate::commands::print_all(&text(&report))
+    crate::print_all(&text(&report))
 }
 
 /// All the participants, with a progress bar; their logs once every one has finished.

@@ -16,7 +16,7 @@ use std::time::Duration;
 
 use rusqlite::Connection;
 
-use crate::error::{Result, StudioError};
+use crate::error::{Result, StudyError};
 
 /// How often the background connection checkpoints.
 pub const EVERY: Duration = Duration::from_millis(100);
@@ -39,7 +39,7 @@ impl std::fmt::Debug for Checkpointer {
 impl Checkpointer {
     /// Starts checkpointing the database at `path` (already open in WAL mode) every `every`.
     pub fn start(path: &Path, every: Duration) -> Result<Self> {
-        let conn = Connection::open(path).map_err(StudioError::db(format!(
+        let conn = Connection::open(path).map_err(StudyError::db(format!(
             "open {} for checkpoints",
             path.display()
         )))?;
@@ -62,7 +62,7 @@ impl Checkpointer {
                     }
                 }
             })
-            .map_err(|source| StudioError::Io {
+            .map_err(|source| StudyError::Io {
                 context: "start the checkpoint thread".into(),
                 source,
             })?;

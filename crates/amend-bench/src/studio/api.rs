@@ -5,6 +5,12 @@
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
+use http_body_util::{BodyExt, Full};
+use hyper::body::Bytes;
+use hyper::{Method, Request, header};
+use hyper_util::client::legacy::Client;
+use hyper_util::client::legacy::connect::HttpConnector;
+use hyper_util::rt::TokioExecutor;
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
@@ -80,10 +86,12 @@ impl<T> Timed<T> {
     }
 }
 
-/// A client of one studio.
+/// A client of one studio: hyper's pooled HTTP/1.1 client, which keeps each participant's
+/// connection alive between requests as a browser does. It connects to the address itself
+/// (no proxy from the environment can sit between the benchmark and loopback).
 #[derive(Clone)]
 pub struct Api {
-    http: reqwest::Client,
+    http: Client<HttpConnector, Full<Bytes>>,
     base: String,
     origin: Instant,
 }
@@ -91,11 +99,7 @@ pub struct Api {
 impl Api {
     /// A client of the studio at `address`; times are measured from `origin`.
     pub fn new(address: SocketAddr, origin: Instant) -> anyhow::Result<Self> {
-        let http = reqwest::Client::builder()
-            // A proxy from the environment must not sit between the benchmark and loopback.
-            .no_proxy()
-            .timeout(TIMEOUT)
-            .build()?;
+        let http = Client::builder(TokioExecutor::new()).build_http();
         Ok(Api {
             http,
             base: format!("http://{address}"),
@@ -111,7 +115,7 @@ impl Api {
     /// `GET path`, its answer read as `T`.
     pub async fn get<T: DeserializeOwned>(&self, path: &str) -> Timed<T> {
         let route = format!("GET {}", route_of(path));
-        let request = self.http.get(format!("{}{path}", self.base));
+        let request = self.request(Method::GET, path, Bytes::new());
         self.exchange(request, &route, |b| parse(b, &route)).await
     }
 
@@ -129,29 +133,46 @@ impl Api {
         self.exchange(request, &route, |_| Ok(())).await
     }
 
-    fn post_request(&self, path: &str, body: &Value) -> reqwest::RequestBuilder {
-        self.http
-            .post(format!("{}{path}", self.base))
-            .header(reqwest::header::CONTENT_TYPE, "application/json")
-            .body(body.to_string())
+    fn post_request(&self, path: &str, body: &Value) -> Request<Full<Bytes>> {
+        self.request(Method::POST, path, Bytes::from(body.to_string()))
+    }
+
+    fn request(&self, method: Method, path: &str, body: Bytes) -> Request<Full<Bytes>> {
+        let mut request = Request::builder()
+            .method(method)
+            .uri(format!("{}{path}", self.base));
+        if !body.is_empty() {
+            request = request.header(header::CONTENT_TYPE, "application/json");
+        }
+        request
+            .body(Full::new(body))
+            .expect("a request from a valid address and path")
     }
 
     /// Sends the request and reads the whole answer; the clock stops at its last byte, before
     /// `read` parses it. A non-2xx status or a transport failure is an error naming `route`.
     async fn exchange<T>(
         &self,
-        request: reqwest::RequestBuilder,
+        request: Request<Full<Bytes>>,
         route: &str,
         read: impl FnOnce(&[u8]) -> Result<T, String>,
     ) -> Timed<T> {
         let start = self.now();
         let answer = async {
-            let response = request.send().await.map_err(chain)?;
+            let response = self.http.request(request).await.map_err(|e| chain(&e))?;
             let status = response.status();
-            let bytes = response.bytes().await.map_err(chain)?;
+            let bytes = response
+                .into_body()
+                .collect()
+                .await
+                .map_err(|e| chain(&e))?
+                .to_bytes();
             Ok::<_, String>((status, bytes))
-        }
-        .await;
+        };
+        let answer = match tokio::time::timeout(TIMEOUT, answer).await {
+            Ok(answer) => answer,
+            Err(_) => Err(format!("no answer within {} s", TIMEOUT.as_secs())),
+        };
         let end = self.now();
         let outcome = match answer {
             Err(e) => Err(format!("{route}: {e}")),
@@ -196,10 +217,10 @@ fn error_message(body: &[u8]) -> String {
     }
 }
 
-/// An error with its causes, which reqwest's own message leaves out.
-fn chain(e: reqwest::Error) -> String {
+/// An error with its causes, which hyper's own message leaves out.
+fn chain(e: &dyn std::error::Error) -> String {
     let mut text = e.to_string();
-    let mut source = std::error::Error::source(&e);
+    let mut source = e.source();
     while let Some(cause) = source {
         text.push_str(&format!(": {cause}"));
         source = cause.source();

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::error::{Result, StudioError};
+use crate::error::{Result, StudyError};
 
 /// The longest text answer, in characters.
 pub const TEXT_LIMIT: usize = 500;
@@ -223,7 +223,7 @@ pub fn check_answers(
     questions: &[Question],
     request: &IntakeRequest,
 ) -> Result<BTreeMap<String, Value>> {
-    let bad = |m: String| Err(StudioError::BadRequest(m));
+    let bad = |m: String| Err(StudyError::BadRequest(m));
     if !consent.text.trim().is_empty() && !request.consent {
         return bad(format!(
             "consent is {}, expected true: the participant must tick \"{}\"",

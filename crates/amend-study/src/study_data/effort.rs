@@ -23,7 +23,7 @@
 
 use rusqlite::{Connection, params};
 
-use crate::error::{Result, StudioError};
+use crate::error::{Result, StudyError};
 use crate::store::from_json;
 
 /// One correction's effort.
@@ -74,8 +74,8 @@ fn ms(column: &str) -> String {
     )
 }
 
-fn db(e: rusqlite::Error) -> StudioError {
-    StudioError::db("read the times and drags")(e)
+fn db(e: rusqlite::Error) -> StudyError {
+    StudyError::db("read the times and drags")(e)
 }
 
 fn column<T: rusqlite::types::FromSql>(

@@ -1,4 +1,4 @@
-//! `amend bench studio`: a short load run on the built binary reports every field, no error
+//! `amend-bench studio`: a short load run on the built binary reports every field, no error
 //! and nothing lost. (Its timings are a benchmark's, in docs/PERFORMANCE.md, not asserted here.)
 
 use std::process::Command;
@@ -6,8 +6,8 @@ use std::process::Command;
 use serde_json::Value;
 
 fn bench_studio(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_amend"))
-        .args(["bench", "studio"])
+    Command::new(env!("CARGO_BIN_EXE_amend-bench"))
+        .arg("studio")
         .args(args)
         .output()
         .expect("amend runs")
@@ -17,7 +17,7 @@ fn bench_studio(args: &[&str]) -> std::process::Output {
 fn three_sessions_for_three_seconds_lose_nothing() {
     let out = bench_studio(&["--sessions", "3", "--seconds", "3", "--json"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "amend bench studio failed: {stderr}");
+    assert!(out.status.success(), "amend-bench studio failed: {stderr}");
     let report: Value = serde_json::from_slice(&out.stdout).expect("one JSON object on stdout");
 
     assert_eq!(report["benchmark"], "studio");

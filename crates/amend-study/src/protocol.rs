@@ -12,7 +12,7 @@ use std::str::FromStr;
 use amend_core::{Interpretation, Interpreter, LearnerSpec, Norm, default_candidates};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, StudioError};
+use crate::error::{Result, StudyError};
 use crate::intake::{self, Consent, Question};
 
 /// The paper's design, compiled in: `amend studio` uses it unless given `--protocol`.
@@ -364,8 +364,8 @@ pub struct Practice {
     pub done: String,
 }
 
-fn bad(file: &str, message: String) -> StudioError {
-    StudioError::Protocol {
+fn bad(file: &str, message: String) -> StudyError {
+    StudyError::Protocol {
         file: file.to_string(),
         message,
     }
@@ -380,7 +380,7 @@ impl Protocol {
 
     /// Reads and checks a protocol file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| StudioError::Io {
+        let text = std::fs::read_to_string(path).map_err(|source| StudyError::Io {
             context: format!("cannot read the protocol {}", path.display()),
             source,
         })?;
@@ -623,7 +623,7 @@ impl Protocol {
             .iter()
             .find(|n| n.name == name)
             .ok_or_else(|| {
-                StudioError::BadRequest(format!(
+                StudyError::BadRequest(format!(
                     "unknown norm '{name}', expected one of: {}",
                     self.explore_norms
                         .iter()

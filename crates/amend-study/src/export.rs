@@ -39,7 +39,7 @@
 
 use std::io::Write;
 
-use crate::error::{Result, StudioError};
+use crate::error::{Result, StudyError};
 use crate::study_data::ParticipantData;
 
 /// The header line.
@@ -61,7 +61,7 @@ pub const COLUMNS: [&str; 12] = [
 /// Writes the participants' results as tidy CSV; returns the number of data rows.
 pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<usize> {
     let mut writer = csv::Writer::from_writer(out);
-    let fail = |e: csv::Error| StudioError::Io {
+    let fail = |e: csv::Error| StudyError::Io {
         context: "cannot write the CSV".into(),
         source: std::io::Error::other(e),
     };
@@ -167,7 +167,7 @@ pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<us
             }
         }
     }
-    writer.flush().map_err(|source| StudioError::Io {
+    writer.flush().map_err(|source| StudyError::Io {
         context: "cannot write the CSV".into(),
         source,
     })?;

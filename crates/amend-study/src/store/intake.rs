@@ -4,7 +4,7 @@
 use rusqlite::{OptionalExtension, params};
 
 use super::Store;
-use crate::error::{Result, StudioError};
+use crate::error::{Result, StudyError};
 
 /// A session's intake as stored.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,16 +28,16 @@ impl Store {
         let tx = self
             .conn
             .transaction()
-            .map_err(StudioError::db("begin the intake"))?;
+            .map_err(StudyError::db("begin the intake"))?;
         let given: bool = tx
             .query_row(
                 "SELECT EXISTS (SELECT 1 FROM intake WHERE session_id = ?1)",
                 [session],
                 |r| r.get(0),
             )
-            .map_err(StudioError::db("read the intake"))?;
+            .map_err(StudyError::db("read the intake"))?;
         if given {
-            return Err(StudioError::Conflict(
+            return Err(StudyError::Conflict(
                 "the consent and the answers are given already: they are asked once".into(),
             ));
         }
@@ -45,8 +45,8 @@ impl Store {
             "INSERT INTO intake (session_id, consent, answers) VALUES (?1, ?2, ?3)",
             params![session, consent, answers],
         )
-        .map_err(StudioError::db("record the intake"))?;
-        tx.commit().map_err(StudioError::db("commit the intake"))
+        .map_err(StudyError::db("record the intake"))?;
+        tx.commit().map_err(StudyError::db("commit the intake"))
     }
 
     /// Session `session`'s intake, if given.
@@ -64,6 +64,6 @@ impl Store {
                 },
             )
             .optional()
-            .map_err(StudioError::db("read the intake"))
+            .map_err(StudyError::db("read the intake"))
     }
 }

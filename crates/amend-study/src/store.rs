@@ -17,8 +17,8 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use crate::checkpoint::{self, Checkpointer, WRITER_PAGES};
-use crate::error::{Result, StudioError};
-use crate::world::PlanScore;
+use crate::error::{Result, StudyError};
+use amend_learn::Score as PlanScore;
 
 mod experimenter;
 mod intake;
@@ -538,53 +538,53 @@ pub(crate) fn to_json<T: Serialize + ?Sized>(value: &T) -> String {
 }
 
 pub(crate) fn from_json<T: DeserializeOwned>(text: &str, what: &str) -> Result<T> {
-    serde_json::from_str(text).map_err(|e| StudioError::Corrupt(format!("{what}: {e}")))
+    serde_json::from_str(text).map_err(|e| StudyError::Corrupt(format!("{what}: {e}")))
 }
 
 /// Opens `path` (creating it if absent) with the studio's settings and checks the schema.
 pub fn open_connection(path: &Path) -> Result<Connection> {
     let context = || format!("{}", path.display());
-    let conn = Connection::open(path).map_err(StudioError::db(format!("open {}", context())))?;
+    let conn = Connection::open(path).map_err(StudyError::db(format!("open {}", context())))?;
     conn.busy_timeout(std::time::Duration::from_secs(5))
-        .map_err(StudioError::db("set busy timeout"))?;
+        .map_err(StudyError::db("set busy timeout"))?;
     let mode: String = conn
         .pragma_update_and_check(None, "journal_mode", "WAL", |row| row.get(0))
-        .map_err(StudioError::db(format!("switch {} to WAL", context())))?;
+        .map_err(StudyError::db(format!("switch {} to WAL", context())))?;
     if !mode.eq_ignore_ascii_case("wal") {
-        return Err(StudioError::Corrupt(format!(
+        return Err(StudyError::Corrupt(format!(
             "{} did not switch to WAL mode (journal mode {mode})",
             context()
         )));
     }
     conn.pragma_update(None, "synchronous", "NORMAL")
-        .map_err(StudioError::db("set synchronous"))?;
+        .map_err(StudyError::db("set synchronous"))?;
     conn.pragma_update(None, "foreign_keys", "ON")
-        .map_err(StudioError::db("enable foreign keys"))?;
+        .map_err(StudyError::db("enable foreign keys"))?;
     let version: i64 = conn
         .pragma_query_value(None, "user_version", |row| row.get(0))
-        .map_err(StudioError::db("read the schema version"))?;
+        .map_err(StudyError::db("read the schema version"))?;
     match version {
         0 => {
             let tables: i64 = conn
                 .query_row("SELECT count(*) FROM sqlite_master", [], |r| r.get(0))
-                .map_err(StudioError::db("inspect the schema"))?;
+                .map_err(StudyError::db("inspect the schema"))?;
             if tables > 0 {
-                return Err(StudioError::Corrupt(format!(
+                return Err(StudyError::Corrupt(format!(
                     "{} holds {tables} tables of something else (no studio schema version); use another --db file",
                     context()
                 )));
             }
-            migrate(&conn, SCHEMA, 1).map_err(StudioError::db("create the schema"))?;
+            migrate(&conn, SCHEMA, 1).map_err(StudyError::db("create the schema"))?;
         }
         SCHEMA_VERSION => {}
         older @ 1..SCHEMA_VERSION => {
-            migrate(&conn, "", older).map_err(StudioError::db(format!(
+            migrate(&conn, "", older).map_err(StudyError::db(format!(
                 "migrate {} from schema version {older} to {SCHEMA_VERSION}",
                 context()
             )))?;
         }
         other => {
-            return Err(StudioError::Corrupt(format!(
+            return Err(StudyError::Corrupt(format!(
                 "{} has schema version {other}, this studio reads version {SCHEMA_VERSION}",
                 context()
             )));
@@ -647,7 +647,7 @@ fn insert_plan(tx: &Transaction<'_>, session: i64, plan: &PlanRow<'_>) -> Result
             plan.ms,
         ],
     )
-    .map_err(StudioError::db("record a plan"))?;
+    .map_err(StudyError::db("record a plan"))?;
     Ok(())
 }
 
@@ -656,7 +656,7 @@ impl Store {
     pub fn open(path: &Path) -> Result<Self> {
         let conn = open_connection(path)?;
         conn.pragma_update(None, "wal_autocheckpoint", WRITER_PAGES)
-            .map_err(StudioError::db("set the writer's checkpoint threshold"))?;
+            .map_err(StudyError::db("set the writer's checkpoint threshold"))?;
         Ok(Store {
             conn,
             _checkpointer: Checkpointer::start(path, checkpoint::EVERY)?,
@@ -666,12 +666,12 @@ impl Store {
     fn transaction(&mut self) -> Result<Transaction<'_>> {
         self.conn
             .transaction()
-            .map_err(StudioError::db("begin a transaction"))
+            .map_err(StudyError::db("begin a transaction"))
     }
 
     fn commit(tx: Transaction<'_>, what: &str) -> Result<()> {
         tx.commit()
-            .map_err(StudioError::db(format!("commit {what}")))
+            .map_err(StudyError::db(format!("commit {what}")))
     }
 
     /// How many study sessions of protocol `protocol` each cell holds (`counts[cell]`), voided
@@ -684,17 +684,17 @@ impl Store {
                  WHERE mode = 'study' AND protocol = ?1 AND cell IS NOT NULL AND voided_at IS NULL
                  GROUP BY cell",
             )
-            .map_err(StudioError::db("count participants per cell"))?;
+            .map_err(StudyError::db("count participants per cell"))?;
         let rows = stmt
             .query_map([protocol], |r| {
                 Ok((r.get::<_, i64>(0)?, r.get::<_, i64>(1)?))
             })
-            .map_err(StudioError::db("count participants per cell"))?;
+            .map_err(StudyError::db("count participants per cell"))?;
         let mut counts = Vec::new();
         for row in rows {
-            let (cell, n) = row.map_err(StudioError::db("count participants per cell"))?;
+            let (cell, n) = row.map_err(StudyError::db("count participants per cell"))?;
             let cell =
-                usize::try_from(cell).map_err(|_| StudioError::Corrupt(format!("cell {cell}")))?;
+                usize::try_from(cell).map_err(|_| StudyError::Corrupt(format!("cell {cell}")))?;
             if counts.len() <= cell {
                 counts.resize(cell + 1, 0);
             }
@@ -734,13 +734,13 @@ impl Store {
                 },
             )
             .optional()
-            .map_err(StudioError::db("look up a participant"))
+            .map_err(StudyError::db("look up a participant"))
     }
 
     /// Pairs of participant labels of one study that differ only in case ("P10", "p10"), from
     /// before the studio compared labels without case; oldest first. A new one is never made.
     pub fn label_clashes(&self) -> Result<Vec<[String; 2]>> {
-        label_clashes(&self.conn).map_err(StudioError::db("look for labels differing in case"))
+        label_clashes(&self.conn).map_err(StudyError::db("look for labels differing in case"))
     }
 
     /// Creates a session, its blocks and its first plan in one transaction; returns its id.
@@ -766,7 +766,7 @@ impl Store {
                 new.goal.map(to_json),
             ],
         )
-        .map_err(StudioError::db("record a new session"))?;
+        .map_err(StudyError::db("record a new session"))?;
         let id = tx.last_insert_rowid();
         for (position, b) in new.blocks.iter().enumerate() {
             tx.execute(
@@ -783,7 +783,7 @@ impl Store {
                     b.practice.map(|p| p.1),
                 ],
             )
-            .map_err(StudioError::db("record a block"))?;
+            .map_err(StudyError::db("record a block"))?;
         }
         insert_plan(&tx, id, first)?;
         Self::commit(tx, "a new session")?;
@@ -798,7 +798,7 @@ impl Store {
                  WHERE session_id = ?1 AND position = ?2",
                 params![session, block],
             )
-            .map_err(StudioError::db("record the start of a block"))?;
+            .map_err(StudyError::db("record the start of a block"))?;
         Ok(())
     }
 
@@ -825,7 +825,7 @@ impl Store {
                     p.total_ms,
                 ],
             )
-            .map_err(StudioError::db("record a preview"))?;
+            .map_err(StudyError::db("record a preview"))?;
         Ok(self.conn.last_insert_rowid())
     }
 
@@ -860,7 +860,7 @@ impl Store {
                 c.belief.map(|b| to_json(b.1)),
             ],
         )
-        .map_err(StudioError::db("record a correction"))?;
+        .map_err(StudyError::db("record a correction"))?;
         insert_plan(&tx, session, plan)?;
         if let Some(q) = query {
             tx.execute(
@@ -882,7 +882,7 @@ impl Store {
                     q.reliability,
                 ],
             )
-            .map_err(StudioError::db("record a query"))?;
+            .map_err(StudyError::db("record a query"))?;
         }
         Self::commit(tx, "a correction")
     }
@@ -906,9 +906,9 @@ impl Store {
                  WHERE session_id = ?1 AND block = ?2 AND iteration = ?3 AND choice IS NULL",
                 params![session, block, iteration, choice, chosen, to_json(after)],
             )
-            .map_err(StudioError::db("record an answer"))?;
+            .map_err(StudyError::db("record an answer"))?;
         if changed != 1 {
-            return Err(StudioError::Conflict(format!(
+            return Err(StudyError::Conflict(format!(
                 "there is no unanswered query of correction {} in part {block}",
                 iteration + 1
             )));
@@ -939,7 +939,7 @@ impl Store {
                         corrected_1, probabilities, reliability, choice, probabilities_after
                  FROM queries WHERE session_id = ?1 AND block = ?2 ORDER BY iteration",
             )
-            .map_err(StudioError::db("load the queries"))?;
+            .map_err(StudyError::db("load the queries"))?;
         let rows: Vec<Row> = statement
             .query_map(params![session, block], |r| {
                 Ok((
@@ -957,9 +957,9 @@ impl Store {
                     r.get(11)?,
                 ))
             })
-            .map_err(StudioError::db("load the queries"))?
+            .map_err(StudyError::db("load the queries"))?
             .collect::<std::result::Result<Vec<_>, _>>()
-            .map_err(StudioError::db("load the queries"))?;
+            .map_err(StudyError::db("load the queries"))?;
         rows.into_iter()
             .map(
                 |(iteration, waypoint, c0, c1, n0, n1, x0, x1, p, reliability, choice, after)| {
@@ -999,7 +999,7 @@ impl Store {
             "INSERT INTO ratings (session_id, block, iteration, corrected, planned) VALUES (?1, ?2, ?3, ?4, ?5)",
             params![session, block, iteration, ratings.0, ratings.1],
         )
-        .map_err(StudioError::db("record ratings"))?;
+        .map_err(StudyError::db("record ratings"))?;
         if let Some(reason) = stop {
             Self::stop_in(&tx, session, block, reason)?;
         }
@@ -1012,7 +1012,7 @@ impl Store {
              WHERE session_id = ?1 AND position = ?2",
             params![session, block, reason],
         )
-        .map_err(StudioError::db("record the end of corrections"))?;
+        .map_err(StudyError::db("record the end of corrections"))?;
         Ok(())
     }
 
@@ -1038,14 +1038,14 @@ impl Store {
                 "INSERT INTO statements (session_id, block, item, statement, rating) VALUES (?1, ?2, ?3, ?4, ?5)",
                 params![session, block, item + 1, text, rating],
             )
-            .map_err(StudioError::db("record statements"))?;
+            .map_err(StudyError::db("record statements"))?;
         }
         tx.execute(
             "UPDATE blocks SET finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
              WHERE session_id = ?1 AND position = ?2",
             params![session, block],
         )
-        .map_err(StudioError::db("close a block"))?;
+        .map_err(StudyError::db("close a block"))?;
         match next {
             Some(plan) => insert_plan(&tx, session, plan)?,
             None => {
@@ -1053,7 +1053,7 @@ impl Store {
                     "UPDATE sessions SET finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?1",
                     [session],
                 )
-                .map_err(StudioError::db("close a session"))?;
+                .map_err(StudyError::db("close a session"))?;
             }
         }
         Self::commit(tx, "statements")
@@ -1067,7 +1067,7 @@ impl Store {
                 params![id, session],
                 |r| r.get(0),
             )
-            .map_err(StudioError::db("look up a preview"))
+            .map_err(StudyError::db("look up a preview"))
     }
 
     /// Records a latency the page measured.
@@ -1078,7 +1078,7 @@ impl Store {
                  VALUES (?1, ?2, ?3, ?4, ?5)",
                 params![session, t.kind, t.ms, t.presented_ms, t.preview],
             )
-            .map_err(StudioError::db("record a timing"))?;
+            .map_err(StudyError::db("record a timing"))?;
         Ok(())
     }
 
@@ -1091,7 +1091,7 @@ impl Store {
                 "SELECT token, mode, participant, created_at, finished_at IS NOT NULL
                  FROM sessions WHERE voided_at IS NULL ORDER BY id DESC",
             )
-            .map_err(StudioError::db("list sessions"))?;
+            .map_err(StudyError::db("list sessions"))?;
         let rows = stmt
             .query_map([], |r| {
                 Ok(SessionSummary {
@@ -1102,9 +1102,9 @@ impl Store {
                     finished: r.get(4)?,
                 })
             })
-            .map_err(StudioError::db("list sessions"))?;
+            .map_err(StudyError::db("list sessions"))?;
         rows.collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(StudioError::db("list sessions"))
+            .map_err(StudyError::db("list sessions"))
     }
 
     /// The session with `token`, if any.
@@ -1130,7 +1130,7 @@ impl Store {
                 },
             )
             .optional()
-            .map_err(StudioError::db("load a session"))?;
+            .map_err(StudyError::db("load a session"))?;
         let Some(mut session) = row else {
             return Ok(None);
         };
@@ -1141,7 +1141,7 @@ impl Store {
                         finished_at IS NOT NULL, practice, scene, scene_toml
                  FROM blocks WHERE session_id = ?1 ORDER BY position",
             )
-            .map_err(StudioError::db("load blocks"))?;
+            .map_err(StudyError::db("load blocks"))?;
         session.blocks = stmt
             .query_map([session.id], |r| {
                 Ok(StoredBlock {
@@ -1165,9 +1165,9 @@ impl Store {
                     },
                 })
             })
-            .map_err(StudioError::db("load blocks"))?
+            .map_err(StudyError::db("load blocks"))?
             .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(StudioError::db("load blocks"))?;
+            .map_err(StudyError::db("load blocks"))?;
         Ok(Some(session))
     }
 
@@ -1182,7 +1182,7 @@ impl Store {
                 |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
             )
             .optional()
-            .map_err(StudioError::db("load the latest plan"))?;
+            .map_err(StudyError::db("load the latest plan"))?;
         row.map(|(iteration, weights, trajectory)| {
             Ok(StoredPlan {
                 iteration: iteration as usize,
@@ -1208,7 +1208,7 @@ impl Store {
                 |r| r.get(0),
             )
             .optional()
-            .map_err(StudioError::db("load a correction"))?;
+            .map_err(StudyError::db("load a correction"))?;
         text.map(|t| from_json(&t, "corrections.corrected"))
             .transpose()
     }
@@ -1225,7 +1225,7 @@ impl Store {
                       AND p.block = c.block AND p.iteration = c.iteration
                  WHERE c.session_id = ?1 AND c.block = ?2 ORDER BY c.iteration",
             )
-            .map_err(StudioError::db("load the corrections"))?;
+            .map_err(StudyError::db("load the corrections"))?;
         let rows = statement
             .query_map(params![session, block], |r| {
                 Ok((
@@ -1243,9 +1243,9 @@ impl Store {
                     r.get::<_, Option<String>>(11)?,
                 ))
             })
-            .map_err(StudioError::db("load the corrections"))?
+            .map_err(StudyError::db("load the corrections"))?
             .collect::<std::result::Result<Vec<_>, _>>()
-            .map_err(StudioError::db("load the corrections"))?;
+            .map_err(StudyError::db("load the corrections"))?;
         let mut queries = self.queries(session, block)?.into_iter().peekable();
         rows.into_iter()
             .map(
@@ -1270,7 +1270,7 @@ impl Store {
                         )),
                         (None, None) => None,
                         _ => {
-                            return Err(StudioError::Corrupt(format!(
+                            return Err(StudyError::Corrupt(format!(
                                 "correction {iteration} has candidates or probabilities but not both"
                             )));
                         }
@@ -1296,7 +1296,7 @@ impl Store {
             )
             .collect::<Result<Vec<_>>>()
             .and_then(|observations| match queries.next() {
-                Some(q) => Err(StudioError::Corrupt(format!(
+                Some(q) => Err(StudyError::Corrupt(format!(
                     "a query of correction {} in part {block}, which has no such correction",
                     q.iteration
                 ))),
@@ -1313,6 +1313,6 @@ impl Store {
                 |r| r.get::<_, i64>(0),
             )
             .map(|n| n > 0)
-            .map_err(StudioError::db("look up ratings"))
+            .map_err(StudyError::db("look up ratings"))
     }
 }

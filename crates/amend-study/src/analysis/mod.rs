@@ -35,7 +35,7 @@ use anofox_statistics::repeated_measures_anova;
 use serde::Serialize;
 use serde_json::{Value, json};
 
-use crate::error::{Result, StudioError};
+use crate::error::{Result, StudyError};
 use crate::study_data::{BlockData, ParticipantData};
 use factorial::{Factorial, Outcome, factorial};
 
@@ -182,10 +182,10 @@ pub struct RmAnova {
 pub fn rm_anova(rows: &[Vec<f64>]) -> Result<RmAnova> {
     let slices: Vec<&[f64]> = rows.iter().map(Vec::as_slice).collect();
     let result = repeated_measures_anova(&slices, false)
-        .map_err(|e| StudioError::BadRequest(format!("repeated-measures ANOVA: {e}")))?;
+        .map_err(|e| StudyError::BadRequest(format!("repeated-measures ANOVA: {e}")))?;
     let scale = result.total.ss.abs().max(f64::MIN_POSITIVE);
     if result.error.ss <= 1e-12 * scale {
-        return Err(StudioError::BadRequest(
+        return Err(StudyError::BadRequest(
             "repeated-measures ANOVA: no residual variance (every participant differs between norms by the same amount), so F is undefined".into(),
         ));
     }

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use rusqlite::{Connection, params};
 
-use crate::error::{Result, StudioError};
+use crate::error::{Result, StudyError};
 use crate::protocol::Protocol;
 use crate::store::{from_json, open_connection};
 
@@ -141,7 +141,7 @@ impl ParticipantData {
 /// Opens an existing database (refusing to create one).
 pub fn open_existing(path: &Path) -> Result<Connection> {
     if !path.is_file() {
-        return Err(StudioError::Io {
+        return Err(StudyError::Io {
             context: format!("no study database at {}", path.display()),
             source: std::io::Error::from(std::io::ErrorKind::NotFound),
         });
@@ -155,12 +155,12 @@ fn query<T>(
     id: i64,
     row: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>,
 ) -> Result<Vec<T>> {
-    let mut stmt = conn.prepare(sql).map_err(StudioError::db("read results"))?;
+    let mut stmt = conn.prepare(sql).map_err(StudyError::db("read results"))?;
     let rows = stmt
         .query_map(params![id], row)
-        .map_err(StudioError::db("read results"))?;
+        .map_err(StudyError::db("read results"))?;
     rows.collect::<rusqlite::Result<Vec<_>>>()
-        .map_err(StudioError::db("read results"))
+        .map_err(StudyError::db("read results"))
 }
 
 /// Every study session in the database, oldest first; voided ones (the experimenter's view)
@@ -182,7 +182,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
                     cell, protocol_toml
              FROM sessions WHERE mode = 'study' AND voided_at IS NULL ORDER BY id",
         )
-        .map_err(StudioError::db("read sessions"))?;
+        .map_err(StudyError::db("read sessions"))?;
     let sessions: Vec<SessionRow> = stmt
         .query_map([], |r| {
             Ok((
@@ -196,9 +196,9 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
                 r.get(7)?,
             ))
         })
-        .map_err(StudioError::db("read sessions"))?
+        .map_err(StudyError::db("read sessions"))?
         .collect::<rusqlite::Result<Vec<_>>>()
-        .map_err(StudioError::db("read sessions"))?;
+        .map_err(StudyError::db("read sessions"))?;
     let mut protocols: BTreeMap<String, (usize, u8, Vec<usize>, bool)> = BTreeMap::new();
     let mut out = Vec::new();
     for (id, participant, token, protocol, scene, instruction, cell, toml) in sessions {
@@ -306,7 +306,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
                 .position(|b| b.position as i64 == k)
                 .map(Some)
                 .ok_or_else(|| {
-                    StudioError::Corrupt(format!(
+                    StudyError::Corrupt(format!(
                         "session {token}: rows of block {k}, which does not exist"
                     ))
                 })
@@ -335,7 +335,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
                     p = from_json(after, "queries.probabilities_after")?;
                 }
                 if names.len() != p.len() {
-                    return Err(StudioError::Corrupt(format!(
+                    return Err(StudyError::Corrupt(format!(
                         "session {token}: correction {} of block {k} has {} candidates and {} probabilities",
                         iteration + 1,
                         names.len(),

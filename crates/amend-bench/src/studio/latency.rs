@@ -72,7 +72,7 @@ pub fn split_by_overlap<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::commands::bench::studio::participant::Kind;
+    use crate::studio::participant::Kind;
 
     fn request(participant: usize, kind: Kind, start: f64, end: f64) -> Request {
         Request {
