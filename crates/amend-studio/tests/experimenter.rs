@@ -431,7 +431,7 @@ async fn a_voided_session_leaves_the_balance_and_its_cell_goes_to_the_next() {
     let stored = stored_cells(&dir);
     assert_eq!(stored[2].0, "V3");
     assert_eq!(stored[2].1, voided_cell);
-    // The analysis (and the export, which reads the same) leaves it out; the database keeps it.
+    // The analysis leaves it out (the export keeps it, marked voided); the database keeps it.
     let conn = amend_study::study_data::open_existing(&db_path(&dir)).unwrap();
     let analysed: Vec<String> = amend_study::study_data::load(&conn)
         .unwrap()

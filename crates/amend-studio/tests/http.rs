@@ -305,9 +305,15 @@ async fn a_study_session_from_goal_to_done() {
     let rows = amend_study::export::write_csv(&data, &mut csv).unwrap();
     let csv = String::from_utf8(csv).unwrap();
     assert_eq!(csv.lines().count(), rows + 1);
-    assert!(csv.starts_with("participant,session,protocol,scene,instruction,cell,position,label,norm,iteration,measure,value\n"));
-    assert!(csv.contains(",1,rating_corrected,5\n"), "{csv}");
-    assert!(csv.contains(",,statement_6,6\n"), "{csv}");
+    assert!(csv.starts_with("participant,session,protocol,scene,instruction,cell,position,label,norm,iteration,measure,value,participant_status,part_status,keying\n"));
+    assert!(
+        csv.contains(",1,rating_corrected,5,finished,finished,\n"),
+        "{csv}"
+    );
+    assert!(
+        csv.contains(",,statement_6,6,finished,finished,forward\n"),
+        "{csv}"
+    );
 }
 
 #[tokio::test]
@@ -1238,11 +1244,11 @@ async fn an_adaptive_part_asks_and_resumes_with_the_same_belief() {
             let (chosen, over, _, after) = &runs[0].1[0];
             let after_first = after.as_ref().unwrap()[1];
             assert!(
-                csv.contains(&format!(",1,belief:velocity,{after_first}\n")),
+                csv.contains(&format!(",1,belief:velocity,{after_first},")),
                 "{csv}"
             );
-            assert!(csv.contains(&format!(",1,chose:{chosen},1\n")), "{csv}");
-            assert!(csv.contains(&format!(",1,chose:{over},0\n")), "{csv}");
+            assert!(csv.contains(&format!(",1,chose:{chosen},1,")), "{csv}");
+            assert!(csv.contains(&format!(",1,chose:{over},0,")), "{csv}");
             let text = amend_study::analysis::analyze(&data).to_string();
             assert!(
                 text.contains("queries: which interpretation participants meant, 3 answers"),

@@ -189,12 +189,14 @@ async fn consent_and_demographics_are_checked_stored_once_and_exported() {
         .collect();
     let head = format!("P1,{token},paper,");
     assert_eq!(intake_lines.len(), 3, "{text}");
+    // Then the participant's status; the part's status and the keying are empty.
     for (line, tail) in intake_lines.iter().zip([
-        ",,,,,consented,1",
-        ",,,,,demographic:age,34",
-        ",,,,,demographic:robots,never",
+        ",,,,,consented,1,",
+        ",,,,,demographic:age,34,",
+        ",,,,,demographic:robots,never,",
     ]) {
-        assert!(line.starts_with(&head) && line.ends_with(tail), "{line}");
+        assert!(line.starts_with(&head) && line.contains(tail), "{line}");
+        assert!(line.ends_with(",not-started,,"), "{line}");
     }
 }
 

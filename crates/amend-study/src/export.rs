@@ -1,8 +1,17 @@
 //! Tidy CSV of a study: one row per observation (participant x norm x iteration x measure).
 //!
 //! Columns: `participant, session, protocol, scene, instruction, cell, position, label, norm,
-//! iteration, measure, value`. `position` is the norm's place in the participant's order,
-//! `label` what the participant called it. Per-iteration measures have `iteration` 0 (the
+//! iteration, measure, value, participant_status, part_status, keying`. `position` is the
+//! norm's place in the participant's order, `label` what the participant called it.
+//! `participant_status` is where the session ended, on every row of it: `finished` (every part),
+//! `interrupted` (a part begun, not every part finished), `not-started` (no part begun) or
+//! `voided` (voided by the experimenter: in the export, left out of `amend study analyze`).
+//! `part_status` is where the part ended, on every row of it: `finished`, `stopped-early`
+//! ("It's right now" before the last allowed correction, the statements in), `interrupted`
+//! (begun, the statements not in) or `not-started`; empty on the per-participant rows.
+//! `keying` is `forward` or `reverse` on the statement rows (the protocol's
+//! `[text] reverse`; `value` is always the rating as given, and `amend study analyze` scores a
+//! reverse-keyed statement as scale + 1 - value), empty elsewhere. Per-iteration measures have `iteration` 0 (the
 //! plan before any correction) or k (correction k and the plan after it); per-norm measures
 //! leave it empty. Measures:
 //!
@@ -43,7 +52,7 @@ use crate::error::{Result, StudyError};
 use crate::study_data::ParticipantData;
 
 /// The header line.
-pub const COLUMNS: [&str; 12] = [
+pub const COLUMNS: [&str; 15] = [
     "participant",
     "session",
     "protocol",
@@ -56,6 +65,9 @@ pub const COLUMNS: [&str; 12] = [
     "iteration",
     "measure",
     "value",
+    "participant_status",
+    "part_status",
+    "keying",
 ];
 
 /// Writes the participants' results as tidy CSV; returns the number of data rows.
@@ -78,19 +90,28 @@ pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<us
             p.instruction.as_str(),
             cell.as_str(),
         ];
+        let participant_status = p.status().name();
         for b in &p.blocks {
+            let part_status = b.status().name();
+            let mut emit_keyed =
+                |iteration: Option<usize>, measure: &str, value: String, keying: &str| {
+                    rows += 1;
+                    let position = b.position.to_string();
+                    let iteration = iteration.map(|i| i.to_string()).unwrap_or_default();
+                    writer.write_record(who.iter().copied().chain([
+                        position.as_str(),
+                        b.label.as_str(),
+                        b.norm.as_str(),
+                        iteration.as_str(),
+                        measure,
+                        value.as_str(),
+                        participant_status,
+                        part_status,
+                        keying,
+                    ]))
+                };
             let mut emit = |iteration: Option<usize>, measure: &str, value: String| {
-                rows += 1;
-                let position = b.position.to_string();
-                let iteration = iteration.map(|i| i.to_string()).unwrap_or_default();
-                writer.write_record(who.iter().copied().chain([
-                    position.as_str(),
-                    b.label.as_str(),
-                    b.norm.as_str(),
-                    iteration.as_str(),
-                    measure,
-                    value.as_str(),
-                ]))
+                emit_keyed(iteration, measure, value, "")
             };
             for (i, cost) in b.costs.iter().enumerate() {
                 for (measure, value) in [
@@ -149,15 +170,38 @@ pub fn write_csv(participants: &[ParticipantData], out: impl Write) -> Result<us
                 }
             }
             for (k, rating) in b.statements.iter().enumerate() {
-                emit(None, &format!("statement_{}", k + 1), rating.to_string()).map_err(fail)?;
+                let keying = if p.reverse.contains(&(k + 1)) {
+                    "reverse"
+                } else {
+                    "forward"
+                };
+                emit_keyed(
+                    None,
+                    &format!("statement_{}", k + 1),
+                    rating.to_string(),
+                    keying,
+                )
+                .map_err(fail)?;
             }
-            emit(None, "corrections", b.waypoints.len().to_string()).map_err(fail)?;
-            emit(None, "stopped_early", u8::from(b.stopped_early).to_string()).map_err(fail)?;
+            let corrections = b.waypoints.len().to_string();
+            emit_keyed(None, "corrections", corrections, "").map_err(fail)?;
+            let stopped = u8::from(b.stopped_early).to_string();
+            emit_keyed(None, "stopped_early", stopped, "").map_err(fail)?;
         }
         if let Some(intake) = &p.intake {
             let mut emit = |measure: &str, value: &str| {
                 rows += 1;
-                writer.write_record(who.iter().copied().chain(["", "", "", "", measure, value]))
+                writer.write_record(who.iter().copied().chain([
+                    "",
+                    "",
+                    "",
+                    "",
+                    measure,
+                    value,
+                    participant_status,
+                    "",
+                    "",
+                ]))
             };
             if intake.consented {
                 emit("consented", "1").map_err(fail)?;

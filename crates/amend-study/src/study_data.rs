@@ -10,7 +10,7 @@ use rusqlite::{Connection, params};
 
 use crate::error::{Result, StudyError};
 use crate::protocol::Protocol;
-use crate::store::{from_json, open_connection};
+use crate::store::{SCHEMA_VERSION, from_json};
 
 /// One norm's part of one participant's session.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,10 +42,76 @@ pub struct BlockData {
     pub answers: Vec<Answer>,
     /// Whether the participant said "It's right now" before the last allowed correction.
     pub stopped_early: bool,
+    /// Whether the part began (its optimal trajectory was shown and the participant went on).
+    pub started: bool,
     /// Whether the statements are in.
     pub finished: bool,
     /// What each correction and rating took: durations, drags, distance dragged.
     pub effort: effort::BlockEffort,
+}
+
+/// Where one part of a participant's session ended, as the export's `part_status` says it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PartStatus {
+    /// Every correction allowed given (or the statements in after them) and the statements in.
+    Finished,
+    /// Ended by "It's right now" before the last allowed correction, the statements in.
+    StoppedEarly,
+    /// Begun, the statements not in: the participant left during it (or is still in it).
+    Interrupted,
+    /// Never begun: the session ended before it.
+    NotStarted,
+}
+
+impl PartStatus {
+    /// The name the export writes.
+    pub fn name(self) -> &'static str {
+        match self {
+            PartStatus::Finished => "finished",
+            PartStatus::StoppedEarly => "stopped-early",
+            PartStatus::Interrupted => "interrupted",
+            PartStatus::NotStarted => "not-started",
+        }
+    }
+}
+
+impl BlockData {
+    /// Where this part ended.
+    pub fn status(&self) -> PartStatus {
+        match (self.finished, self.started) {
+            (true, _) if self.stopped_early => PartStatus::StoppedEarly,
+            (true, _) => PartStatus::Finished,
+            (false, true) => PartStatus::Interrupted,
+            (false, false) => PartStatus::NotStarted,
+        }
+    }
+}
+
+/// Where a participant's session ended, as the export's `participant_status` says it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParticipantStatus {
+    /// Every part finished (some maybe stopped early).
+    Finished,
+    /// At least one part begun, not every part finished.
+    Interrupted,
+    /// No part begun (the participant left at the intake, the practice round or the first
+    /// part's goal).
+    NotStarted,
+    /// Voided by the experimenter: kept in the database and the export, left out of the
+    /// analysis.
+    Voided,
+}
+
+impl ParticipantStatus {
+    /// The name the export writes.
+    pub fn name(self) -> &'static str {
+        match self {
+            ParticipantStatus::Finished => "finished",
+            ParticipantStatus::Interrupted => "interrupted",
+            ParticipantStatus::NotStarted => "not-started",
+            ParticipantStatus::Voided => "voided",
+        }
+    }
 }
 
 /// An answer to "which one did you mean?".
@@ -93,6 +159,8 @@ pub struct ParticipantData {
     pub blocks: Vec<BlockData>,
     /// The consent and demographics given before the first part, if any were.
     pub intake: Option<Intake>,
+    /// Whether the experimenter voided the session (only [`load_with_voided`] returns those).
+    pub voided: bool,
 }
 
 /// A participant's consent and demographics answers.
@@ -136,17 +204,145 @@ impl ParticipantData {
     pub fn finished(&self) -> bool {
         !self.blocks.is_empty() && self.blocks.iter().all(|b| b.finished)
     }
+
+    /// Where the session ended.
+    pub fn status(&self) -> ParticipantStatus {
+        if self.voided {
+            ParticipantStatus::Voided
+        } else if self.finished() {
+            ParticipantStatus::Finished
+        } else if self.blocks.iter().any(|b| b.started) {
+            ParticipantStatus::Interrupted
+        } else {
+            ParticipantStatus::NotStarted
+        }
+    }
 }
 
-/// Opens an existing database (refusing to create one).
+/// Opens the study database at `path` for reading, and only for reading: export and analysis
+/// never change the file they are given. The connection is SQLite's read-only one with
+/// `query_only` set; nothing is created (a missing or empty file is an error, not a new
+/// database), nothing is migrated (an older schema is refused with the command that migrates
+/// it), and a file that is not the studio's is refused before its journal mode is touched.
+///
+/// A database without a `-wal` file beside it (no studio has it open) is opened `immutable`,
+/// so that SQLite makes no `-wal` or `-shm` file of its own beside it either, and a file on
+/// read-only media reads as well; with a `-wal` file (a studio is running, or stopped without
+/// closing it) the read-only connection reads through the studio's write-ahead log.
 pub fn open_existing(path: &Path) -> Result<Connection> {
-    if !path.is_file() {
-        return Err(StudyError::Io {
-            context: format!("no study database at {}", path.display()),
-            source: std::io::Error::from(std::io::ErrorKind::NotFound),
-        });
+    use rusqlite::OpenFlags;
+
+    let io = |context: String, source: std::io::Error| StudyError::Io { context, source };
+    let metadata = std::fs::metadata(path)
+        .map_err(|source| io(format!("no study database at {}", path.display()), source))?;
+    if !metadata.is_file() {
+        return Err(StudyError::BadRequest(format!(
+            "{} is not a file: expected a study database (amend studio --db FILE writes one)",
+            path.display()
+        )));
     }
-    open_connection(path)
+    if metadata.len() == 0 {
+        return Err(StudyError::BadRequest(format!(
+            "{} is empty: expected a study database (amend studio --db FILE writes one)",
+            path.display()
+        )));
+    }
+    let mut header = [0u8; 16];
+    {
+        use std::io::Read;
+        let mut file = std::fs::File::open(path)
+            .map_err(|source| io(format!("cannot read {}", path.display()), source))?;
+        let read = file
+            .read(&mut header)
+            .map_err(|source| io(format!("cannot read {}", path.display()), source))?;
+        if read < header.len() || &header != b"SQLite format 3\0" {
+            return Err(StudyError::BadRequest(format!(
+                "{} is not an SQLite database: expected a study database (amend studio --db FILE writes one)",
+                path.display()
+            )));
+        }
+    }
+
+    let mut wal = path.as_os_str().to_owned();
+    wal.push("-wal");
+    let live = Path::new(&wal).exists();
+    let flags = OpenFlags::SQLITE_OPEN_READ_ONLY
+        | OpenFlags::SQLITE_OPEN_URI
+        | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+    let uri = format!(
+        "file:{}?mode=ro{}",
+        uri_path(path),
+        if live { "" } else { "&immutable=1" }
+    );
+    let conn = Connection::open_with_flags(&uri, flags).map_err(StudyError::db(format!(
+        "open {} for reading",
+        path.display()
+    )))?;
+    conn.pragma_update(None, "query_only", true)
+        .map_err(StudyError::db("set query_only"))?;
+    if live {
+        conn.busy_timeout(std::time::Duration::from_secs(5))
+            .map_err(StudyError::db("set busy timeout"))?;
+    }
+    let version: i64 = conn
+        .pragma_query_value(None, "user_version", |row| row.get(0))
+        .map_err(|e| match e {
+            rusqlite::Error::SqliteFailure(f, _) if f.code == rusqlite::ErrorCode::NotADatabase => {
+                StudyError::BadRequest(format!(
+                    "{} is not an SQLite database: expected a study database",
+                    path.display()
+                ))
+            }
+            other => StudyError::Database {
+                context: "read the schema version".into(),
+                source: other,
+            },
+        })?;
+    match version {
+        SCHEMA_VERSION => Ok(conn),
+        0 => {
+            let tables: i64 = conn
+                .query_row("SELECT count(*) FROM sqlite_master", [], |r| r.get(0))
+                .map_err(StudyError::db("inspect the schema"))?;
+            Err(StudyError::BadRequest(if tables == 0 {
+                format!(
+                    "{} is an empty SQLite database, not a study database (amend studio --db FILE writes one)",
+                    path.display()
+                )
+            } else {
+                format!(
+                    "{} holds {tables} tables of something else (no studio schema version): not a study database",
+                    path.display()
+                )
+            }))
+        }
+        older @ 1..SCHEMA_VERSION => Err(StudyError::BadRequest(format!(
+            "{} has the studio's schema version {older}; this amend reads version {SCHEMA_VERSION} \
+             and reading commands never migrate. Migrate a copy first: cp {0} migrated.sqlite, \
+             then `amend studio --db migrated.sqlite` (which migrates it when it opens it; stop \
+             it with Ctrl-C) and read migrated.sqlite",
+            path.display()
+        ))),
+        other => Err(StudyError::BadRequest(format!(
+            "{} has schema version {other}, newer than the version {SCHEMA_VERSION} this amend reads: use a newer amend",
+            path.display()
+        ))),
+    }
+}
+
+/// `path` as the path part of an SQLite URI: absolute, with `%`, `?` and `#` escaped.
+fn uri_path(path: &Path) -> String {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut out = String::new();
+    for c in absolute.to_string_lossy().chars() {
+        match c {
+            '%' => out.push_str("%25"),
+            '?' => out.push_str("%3f"),
+            '#' => out.push_str("%23"),
+            c => out.push(c),
+        }
+    }
+    out
 }
 
 fn query<T>(
@@ -163,9 +359,19 @@ fn query<T>(
         .map_err(StudyError::db("read results"))
 }
 
-/// Every study session in the database, oldest first; voided ones (the experimenter's view)
-/// are left out of the analysis and the export.
+/// Every study session in the database that the analysis reads, oldest first: voided ones (the
+/// experimenter's view) are left out.
 pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
+    load_sessions(conn, false)
+}
+
+/// Every study session in the database, voided ones too (marked `voided`), oldest first: what
+/// the export writes.
+pub fn load_with_voided(conn: &Connection) -> Result<Vec<ParticipantData>> {
+    load_sessions(conn, true)
+}
+
+fn load_sessions(conn: &Connection, with_voided: bool) -> Result<Vec<ParticipantData>> {
     type SessionRow = (
         i64,
         String,
@@ -175,16 +381,17 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
         String,
         Option<i64>,
         String,
+        bool,
     );
     let mut stmt = conn
         .prepare(
             "SELECT id, COALESCE(participant, ''), token, protocol, scene, COALESCE(instruction, ''),
-                    cell, protocol_toml
-             FROM sessions WHERE mode = 'study' AND voided_at IS NULL ORDER BY id",
+                    cell, protocol_toml, voided_at IS NOT NULL
+             FROM sessions WHERE mode = 'study' AND (?1 OR voided_at IS NULL) ORDER BY id",
         )
         .map_err(StudyError::db("read sessions"))?;
     let sessions: Vec<SessionRow> = stmt
-        .query_map([], |r| {
+        .query_map(params![with_voided], |r| {
             Ok((
                 r.get(0)?,
                 r.get(1)?,
@@ -194,6 +401,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
                 r.get(5)?,
                 r.get(6)?,
                 r.get(7)?,
+                r.get(8)?,
             ))
         })
         .map_err(StudyError::db("read sessions"))?
@@ -201,7 +409,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
         .map_err(StudyError::db("read sessions"))?;
     let mut protocols: BTreeMap<String, (usize, u8, Vec<usize>, bool)> = BTreeMap::new();
     let mut out = Vec::new();
-    for (id, participant, token, protocol, scene, instruction, cell, toml) in sessions {
+    for (id, participant, token, protocol, scene, instruction, cell, toml, voided) in sessions {
         let (max_corrections, scale, reverse, preview_live) = match protocols.get(&toml) {
             Some(v) => v.clone(),
             None => {
@@ -226,7 +434,8 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
         )?;
         let mut blocks: Vec<BlockData> = query(
             conn,
-            "SELECT position, norm, label, COALESCE(stop_reason, ''), finished_at IS NOT NULL
+            "SELECT position, norm, label, COALESCE(stop_reason, ''), finished_at IS NOT NULL,
+                    started_at IS NOT NULL
              FROM blocks WHERE session_id = ?1 AND practice = 0 ORDER BY position",
             id,
             |r| {
@@ -236,6 +445,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
                     label: r.get(2)?,
                     stopped_early: r.get::<_, String>(3)? == "right-now",
                     finished: r.get(4)?,
+                    started: r.get(5)?,
                     costs: Vec::new(),
                     true_costs: Vec::new(),
                     weight_errors: Vec::new(),
@@ -371,6 +581,31 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
         for (k, b) in blocks.iter_mut().enumerate() {
             b.position = k;
         }
+        // The studio refuses ratings off the scale; one here was written by something else.
+        let off_scale = |r: u8| r < 1 || r > scale;
+        for b in &blocks {
+            let ratings = b.ratings.iter().enumerate().flat_map(|(i, (c, p))| {
+                [
+                    (
+                        format!("the corrected-trajectory rating of correction {}", i + 1),
+                        *c,
+                    ),
+                    (
+                        format!("the planned-trajectory rating of correction {}", i + 1),
+                        *p,
+                    ),
+                ]
+            });
+            let statements = (b.statements.iter().enumerate())
+                .map(|(i, r)| (format!("statement {}", i + 1), *r));
+            if let Some((what, r)) = ratings.chain(statements).find(|(_, r)| off_scale(*r)) {
+                return Err(StudyError::Corrupt(format!(
+                    "participant {participant} (session {token}), part {} ({}): {what} is {r}, outside the protocol's scale 1..{scale} (the studio refuses such ratings: was the database edited?)",
+                    b.position + 1,
+                    b.norm
+                )));
+            }
+        }
         let intake = load_intake(conn, id, &token)?;
         out.push(ParticipantData {
             participant,
@@ -385,6 +620,7 @@ pub fn load(conn: &Connection) -> Result<Vec<ParticipantData>> {
             preview_live,
             blocks,
             intake,
+            voided,
         });
     }
     Ok(out)

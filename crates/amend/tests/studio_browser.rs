@@ -544,21 +544,37 @@ fn the_studio_in_a_real_browser() {
     let csv = String::from_utf8(export.stdout).unwrap();
     let rows: Vec<&str> = csv.lines().filter(|l| l.starts_with("E2E01,")).collect();
     assert!(
-        rows.iter().any(|l| l.ends_with(",1,rating_corrected,6")),
+        rows.iter().any(|l| l.contains(",1,rating_corrected,6,")),
         "{csv}"
     );
     assert!(
-        rows.iter().any(|l| l.ends_with(",1,rating_planned,3")),
+        rows.iter().any(|l| l.contains(",1,rating_planned,3,")),
         "{csv}"
     );
     assert!(
         rows.iter()
-            .any(|l| l.ends_with(&format!(",,statement_1,{}", submitted[0]))),
+            .any(|l| l.contains(&format!(",,statement_1,{},", submitted[0]))),
         "{csv}"
     );
     assert!(
-        rows.iter().any(|l| l.ends_with(",,stopped_early,1")),
+        rows.iter().any(|l| l.contains(",,stopped_early,1,")),
         "{csv}"
+    );
+    // The participant finished (every row says so) and the part ended early says that too;
+    // the statements carry their keying.
+    assert!(
+        rows.iter().all(|l| l.contains(",finished,")),
+        "participant_status: {csv}"
+    );
+    assert!(
+        rows.iter()
+            .any(|l| l.ends_with(",,stopped_early,1,finished,stopped-early,")),
+        "part_status: {csv}"
+    );
+    assert!(
+        rows.iter().any(|l| l.contains(",,statement_1,")
+            && (l.ends_with(",forward") || l.ends_with(",reverse"))),
+        "keying: {csv}"
     );
     assert!(
         !rows.iter().any(|l| l.contains(",rbf:3,")),
@@ -566,7 +582,7 @@ fn the_studio_in_a_real_browser() {
     );
     assert!(
         rows.iter().any(|l| l.contains(",1,frame_ms,"))
-            && rows.iter().any(|l| l.ends_with(",1,preview_live,1")),
+            && rows.iter().any(|l| l.contains(",1,preview_live,1,")),
         "{csv}"
     );
     let analyze = Command::new(env!("CARGO_BIN_EXE_amend"))

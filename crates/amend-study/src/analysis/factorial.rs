@@ -7,7 +7,9 @@
 
 use serde::Serialize;
 
-use super::split_plot::{Between, Effect, SplitPlot, Unsupported, Within, split_plot};
+use super::Model;
+use super::pooled::{Pooled, pooled};
+use super::split_plot::{Between, Effect, SplitPlot, TimeGroup, Unsupported, Within, split_plot};
 use super::tukey::{Comparison, Mean, tukey_hsd};
 use crate::study_data::ParticipantData;
 
@@ -76,6 +78,27 @@ pub struct Factorial {
     /// The effects involving the order of the norms, from the design with the order as a third
     /// between factor; "order x norm" is the effect of the norm's position.
     pub order: Outcome<Vec<Effect>>,
+    /// The paper's model, one pooled residual ([`super::pooled`]), when asked for
+    /// (`--model paper`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paper_model: Option<Outcome<Pooled>>,
+}
+
+impl Factorial {
+    /// A factorial analysis not run, for `why`, with each of its designs saying so.
+    pub fn not_run(participants: usize, why: &str, model: Model) -> Self {
+        let reason = || Unsupported::UnusableValue {
+            message: why.to_string(),
+        };
+        Factorial {
+            participants,
+            left_out: 0,
+            design: Outcome::from(Err(reason())),
+            tukey: Vec::new(),
+            order: Outcome::from(Err(reason())),
+            paper_model: (model == Model::Paper).then(|| Outcome::from(Err(reason()))),
+        }
+    }
 }
 
 /// One participant's values: per norm, one value per time level.
@@ -92,6 +115,35 @@ pub fn order_of(p: &ParticipantData) -> String {
         .join(" > ")
 }
 
+/// Why the kept participants' rows make no one time factor, if their numbers of plans differ.
+fn mixed_times(kept: &[(&ParticipantData, &Row)]) -> Option<Unsupported> {
+    let mut groups: Vec<TimeGroup> = Vec::new();
+    for (p, row) in kept {
+        let plans = row.first().map_or(0, Vec::len);
+        let at = match groups.iter().position(|g| g.plans == plans) {
+            Some(at) => at,
+            None => {
+                groups.push(TimeGroup {
+                    plans,
+                    protocols: Vec::new(),
+                    participants: Vec::new(),
+                });
+                groups.len() - 1
+            }
+        };
+        let group = &mut groups[at];
+        group.participants.push(p.participant.clone());
+        if !group.protocols.contains(&p.protocol) {
+            group.protocols.push(p.protocol.clone());
+        }
+    }
+    if groups.len() < 2 {
+        return None;
+    }
+    groups.sort_by_key(|g| (g.participants.len(), g.plans));
+    Some(Unsupported::MixedTimes { groups })
+}
+
 /// The factorial analysis of `rows` (None: the participant lacks a within cell), over
 /// `norms` and `times` levels of time (1: no time factor).
 pub fn factorial(
@@ -99,12 +151,23 @@ pub fn factorial(
     rows: &[Option<Row>],
     norms: &[String],
     times: usize,
+    model: Model,
 ) -> Factorial {
     let kept: Vec<(&ParticipantData, &Row)> = participants
         .iter()
         .zip(rows)
         .filter_map(|(p, r)| Some((p, r.as_ref()?)))
         .collect();
+    if let Some(why) = mixed_times(&kept) {
+        return Factorial {
+            participants: kept.len(),
+            left_out: rows.len() - kept.len(),
+            design: Outcome::from(Err(why.clone())),
+            tukey: Vec::new(),
+            paper_model: (model == Model::Paper).then(|| Outcome::from(Err(why.clone()))),
+            order: Outcome::from(Err(why)),
+        };
+    }
     let values: Vec<Vec<f64>> = kept
         .iter()
         .map(|(_, row)| row.iter().flatten().copied().collect())
@@ -127,7 +190,14 @@ pub fn factorial(
             levels: (0..times).map(|t| t.to_string()).collect(),
         });
     }
-    let design = Outcome::from(split_plot(&between, &within, &values));
+    let labels: Vec<String> = kept.iter().map(|(p, _)| p.participant.clone()).collect();
+    let run = |between: &[Between]| {
+        split_plot(between, &within, &values).map_err(|why| why.naming(&labels))
+    };
+    let design = Outcome::from(run(&between));
+    let paper_model = (model == Model::Paper).then(|| {
+        Outcome::from(pooled(&between, &within, &values).map_err(|why| why.naming(&labels)))
+    });
     let tukey = design
         .done()
         .and_then(|t| t.effect("norm"))
@@ -165,7 +235,7 @@ pub fn factorial(
         })
         .unwrap_or_default();
     between.push(factor("order", order_of));
-    let order = Outcome::from(split_plot(&between, &within, &values).map(|t| {
+    let order = Outcome::from(run(&between).map(|t| {
         t.effects
             .into_iter()
             .filter(|e| e.between.iter().any(|b| b == "order"))
@@ -177,5 +247,6 @@ pub fn factorial(
         design,
         tukey,
         order,
+        paper_model,
     }
 }

@@ -25,6 +25,7 @@
 //! exact sign test over participants of whether that share is above or below one half.
 
 pub mod factorial;
+pub mod pooled;
 pub mod split_plot;
 pub mod tukey;
 
@@ -38,6 +39,17 @@ use serde_json::{Value, json};
 use crate::error::{Result, StudyError};
 use crate::study_data::{BlockData, ParticipantData};
 use factorial::{Factorial, Outcome, factorial};
+
+/// The model of the factorial design: the split-plot (the default, right for this design), or
+/// also the paper's single pooled residual ([`pooled`]) for a table to put beside the paper's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Model {
+    /// The split-plot alone.
+    #[default]
+    SplitPlot,
+    /// The split-plot and the paper's pooled model.
+    Paper,
+}
 
 /// A per-participant, per-norm value.
 #[derive(Debug, Clone, Copy)]
@@ -337,6 +349,11 @@ pub struct Analysis {
 
 /// Analyses the participants' results.
 pub fn analyze(participants: &[ParticipantData]) -> Analysis {
+    analyze_with(participants, Model::SplitPlot)
+}
+
+/// [`analyze`] with the paper's pooled model beside the split-plot when `model` asks for it.
+pub fn analyze_with(participants: &[ParticipantData], model: Model) -> Analysis {
     let norms: Vec<String> = participants
         .iter()
         .flat_map(|p| p.blocks.iter().map(|b| b.norm.clone()))
@@ -378,7 +395,10 @@ pub fn analyze(participants: &[ParticipantData]) -> Analysis {
         if cells.is_empty() {
             continue;
         }
-        let anova = if norms.len() < 2 {
+        let unusable = unusable_value(participants, &measure);
+        let anova = if let Some(why) = &unusable {
+            Err(why.clone())
+        } else if norms.len() < 2 {
             Err("one norm only: nothing to compare".to_string())
         } else if rows.len() < 2 {
             Err(format!(
@@ -412,7 +432,10 @@ pub fn analyze(participants: &[ParticipantData]) -> Analysis {
                 .is_some_and(|k| participants.iter().any(|p| p.reverse.contains(&k))),
             means,
             anova,
-            factorial: factorial(participants, &series, &norms, times),
+            factorial: match &unusable {
+                Some(why) => Factorial::not_run(participants.len(), why, model),
+                None => factorial(participants, &series, &norms, times, model),
+            },
         });
     }
     Analysis {
@@ -422,6 +445,41 @@ pub fn analyze(participants: &[ParticipantData]) -> Analysis {
         results,
         queries: analyze_queries(participants),
     }
+}
+
+/// Values whose squares overflow: beyond this the sums of squares are not finite.
+const LARGEST_USABLE: f64 = 1e150;
+
+/// Why `measure` cannot be tested, if a participant's value is not a finite number or too
+/// large to square (a hand-edited database: the studio never stores either): the first such
+/// value, named by participant and norm.
+fn unusable_value(participants: &[ParticipantData], measure: &Measure) -> Option<String> {
+    for p in participants {
+        for b in p.blocks.iter().filter(|b| b.finished) {
+            let mut values: Vec<f64> = (measure.value)(b, p).into_iter().collect();
+            if let Some(series) = measure.series {
+                values.extend(series(b, p).into_iter().flatten());
+            }
+            for v in values {
+                if !v.is_finite() {
+                    return Some(format!(
+                        "participant {}'s {} under {} is {v}, not a finite number; no test of this measure is run (the studio never stores such a value: was the database edited?)",
+                        p.participant, measure.name, b.norm
+                    ));
+                }
+                if v.abs() > LARGEST_USABLE {
+                    return Some(format!(
+                        "participant {}'s {} under {} is {}, too large to square (the sums of squares would overflow past 1e300); no test of this measure is run",
+                        p.participant,
+                        measure.name,
+                        b.norm,
+                        num(v, 3)
+                    ));
+                }
+            }
+        }
+    }
+    None
 }
 
 /// Cells keyed by (scene, instruction) as a JSON list.
@@ -473,6 +531,17 @@ impl Analysis {
     }
 }
 
+/// `x` with `digits` decimals, in scientific notation when that would print more than a dozen
+/// digits or lose every significant one (a cost of 1e308 edited into a database prints as
+/// 1.000e308, not as 309 digits).
+fn num(x: f64, digits: usize) -> String {
+    if x.is_finite() && x != 0.0 && !(1e-3..1e9).contains(&x.abs()) {
+        format!("{x:.digits$e}")
+    } else {
+        format!("{x:.digits$}")
+    }
+}
+
 fn p_text(p: f64) -> String {
     if p < 1e-4 {
         "p < 0.0001".into()
@@ -484,10 +553,10 @@ fn p_text(p: f64) -> String {
 /// "F(1, 22) = 4.7184, p = 0.0410, partial eta^2 = 0.177".
 fn effect_text(e: &split_plot::Effect) -> String {
     format!(
-        "F({}, {}) = {:.4}, {}, partial eta^2 = {:.3}",
+        "F({}, {}) = {}, {}, partial eta^2 = {:.3}",
         e.df,
         e.df_error,
-        e.f,
+        num(e.f, 4),
         p_text(e.p),
         e.partial_eta_squared
     )
@@ -542,17 +611,17 @@ fn write_factorial(f: &mut fmt::Formatter<'_>, x: &Factorial) -> fmt::Result {
         for c in &scene.comparisons {
             writeln!(
                 f,
-                "  Tukey HSD in {} ({} participants): {} - {} = {:.4}, q({}, {}) = {:.4}, {}; HSD at 0.05 = {:.4}",
+                "  Tukey HSD in {} ({} participants): {} - {} = {}, q({}, {}) = {}, {}; HSD at 0.05 = {}",
                 scene.scene,
                 scene.participants,
                 c.second,
                 c.first,
-                c.difference,
+                num(c.difference, 4),
                 scene.means.len(),
                 c.df,
-                c.q,
+                num(c.q, 4),
                 p_text(c.p),
-                c.hsd
+                num(c.hsd, 4)
             )?;
         }
     }
@@ -569,6 +638,36 @@ fn write_factorial(f: &mut fmt::Formatter<'_>, x: &Factorial) -> fmt::Result {
                 "  order term (the order of the norms as a third between factor; order x norm is the norm's position; its interactions with scene and instruction in --json):"
             )?;
             for e in result.iter().filter(|e| e.between == ["order"]) {
+                writeln!(f, "    {:<40} {}", e.name, effect_text(e))?;
+            }
+            Ok(())
+        }
+    }?;
+    match &x.paper_model {
+        None => Ok(()),
+        Some(Outcome::Unsupported { message, .. }) => {
+            writeln!(f, "  the paper's model: not run: {message}")
+        }
+        Some(Outcome::Done { result }) => {
+            let factors = |list: &[(String, Vec<String>)]| {
+                list.iter()
+                    .map(|(n, l)| format!("{n} ({})", l.len()))
+                    .collect::<Vec<_>>()
+                    .join(" x ")
+            };
+            writeln!(
+                f,
+                "  the paper's model ({} observations of {} participants; to compare with the paper's table, not the right model here): between effects against the participants within groups, every within effect against one pooled within-participant residual; crossed: {}{}",
+                result.observations,
+                result.participants,
+                factors(&result.crossed),
+                if result.main_only.is_empty() {
+                    String::new()
+                } else {
+                    format!("; main effect only: {}", factors(&result.main_only))
+                }
+            )?;
+            for e in &result.effects {
                 writeln!(f, "    {:<40} {}", e.name, effect_text(e))?;
             }
             Ok(())
@@ -600,10 +699,10 @@ impl fmt::Display for Analysis {
             match &r.anova {
                 Ok((n, a)) => writeln!(
                     f,
-                    "  repeated-measures ANOVA on the norm alone, {n} participants: F({}, {}) = {:.4}, {}",
+                    "  repeated-measures ANOVA on the norm alone, {n} participants: F({}, {}) = {}, {}",
                     a.df_effect,
                     a.df_error,
-                    a.f,
+                    num(a.f, 4),
                     p_text(a.p)
                 )?,
                 Err(why) => writeln!(f, "  no one-way ANOVA: {why}")?,
@@ -650,7 +749,17 @@ fn write_cells(
                 Some(s) => write!(
                     f,
                     " {:>22}",
-                    format!("{:.3} ({:.3}, {})", s.mean, s.sd, s.n)
+                    format!(
+                        "{} ({}, {})",
+                        num(s.mean, 3),
+                        // No sd of one value, nor of values whose squares overflow.
+                        if s.n > 1 && s.sd.is_finite() {
+                            num(s.sd, 3)
+                        } else {
+                            "-".into()
+                        },
+                        s.n
+                    )
                 )?,
                 None => write!(f, " {:>22}", "-")?,
             }
@@ -727,6 +836,7 @@ mod tests {
             ratings: ratings.to_vec(),
             statements: vec![4; 6],
             stopped_early: costs.len() < 6,
+            started: true,
             finished,
             beliefs: Vec::new(),
             answers: Vec::new(),
@@ -770,6 +880,7 @@ mod tests {
                 preview_live: true,
                 blocks: vec![b],
                 intake: None,
+                voided: false,
             }
         };
         let (e, v, r) = ("euclidean", "velocity", "rbf:3");
@@ -844,6 +955,7 @@ mod tests {
                 block("velocity", &[1.0, v], &[(5, 5)], finished),
             ],
             intake: None,
+            voided: false,
         };
         let people = vec![
             person("P1", "wide", 0.8, 0.4, true),

@@ -58,6 +58,9 @@ pub enum Unsupported {
     WrongCells {
         /// The participant's row.
         row: usize,
+        /// The participant's label, when the caller named the rows ([`Unsupported::naming`]).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        participant: Option<String>,
         /// How many values it has.
         values: usize,
         /// How many within cells there are.
@@ -67,9 +70,24 @@ pub enum Unsupported {
     NotFinite {
         /// The participant's row.
         row: usize,
+        /// The participant's label, when the caller named the rows ([`Unsupported::naming`]).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        participant: Option<String>,
     },
     /// Every factor has a single level: there is nothing to test.
     NothingToTest,
+    /// A value that no test can use (not finite, or too large to square), named in words.
+    UnusableValue {
+        /// Which value, whose, and why.
+        message: String,
+    },
+    /// The sessions were run with different numbers of corrections per norm, so their plans
+    /// do not make one time factor.
+    MixedTimes {
+        /// Each number of plans (max_corrections + 1) with its sessions, the fewest sessions
+        /// first.
+        groups: Vec<TimeGroup>,
+    },
     /// A between cell has fewer than 2 participants, so it has no variance of its own (and an
     /// empty cell has no mean for the unweighted means).
     SmallCell {
@@ -86,6 +104,50 @@ pub enum Unsupported {
     },
 }
 
+/// Sessions with the same number of plans per norm.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TimeGroup {
+    /// Plans per norm (the protocol's max_corrections + 1).
+    pub plans: usize,
+    /// The protocols these sessions ran.
+    pub protocols: Vec<String>,
+    /// The participants.
+    pub participants: Vec<String>,
+}
+
+impl Unsupported {
+    /// The same reason with the participant named by `labels[row]` instead of a row number.
+    pub fn naming(self, labels: &[String]) -> Self {
+        let label = |row: usize| labels.get(row).cloned();
+        match self {
+            Unsupported::WrongCells {
+                row,
+                values,
+                expected,
+                ..
+            } => Unsupported::WrongCells {
+                row,
+                participant: label(row),
+                values,
+                expected,
+            },
+            Unsupported::NotFinite { row, .. } => Unsupported::NotFinite {
+                row,
+                participant: label(row),
+            },
+            other => other,
+        }
+    }
+}
+
+/// "participant P07", or "the participant in row 3" when the rows were not named.
+fn who(row: usize, participant: &Option<String>) -> String {
+    match participant {
+        Some(label) => format!("participant {label}"),
+        None => format!("the participant in row {row}"),
+    }
+}
+
 impl fmt::Display for Unsupported {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -94,20 +156,50 @@ impl fmt::Display for Unsupported {
             }
             Unsupported::WrongCells {
                 row,
+                participant,
                 values,
                 expected,
             } => write!(
                 f,
-                "participant {row} has {values} values, expected one per within cell ({expected})"
+                "{} has {values} values, expected one per within cell ({expected})",
+                who(*row, participant)
             ),
-            Unsupported::NotFinite { row } => {
+            Unsupported::NotFinite { row, participant } => {
                 write!(
                     f,
-                    "participant {row} has a value that is not a finite number"
+                    "{} has a value that is not a finite number (NaN or infinite), so the design is not run",
+                    who(*row, participant)
                 )
             }
             Unsupported::NothingToTest => {
                 f.write_str("every factor has a single level in the data: nothing to compare")
+            }
+            Unsupported::UnusableValue { message } => f.write_str(message),
+            Unsupported::MixedTimes { groups } => {
+                let describe = |g: &TimeGroup| {
+                    format!(
+                        "{} ({} plan(s) per norm, protocol {})",
+                        g.participants.join(", "),
+                        g.plans,
+                        g.protocols.join(", ")
+                    )
+                };
+                let (differing, usual) = groups.split_at(groups.len() - 1);
+                write!(
+                    f,
+                    "the sessions differ in the corrections allowed per norm: {} against {}; time is not one factor across them. Analyse one protocol at a time (amend study analyze --protocol NAME) or leave the differing sessions out (--exclude {})",
+                    differing
+                        .iter()
+                        .map(describe)
+                        .collect::<Vec<_>>()
+                        .join("; "),
+                    usual.iter().map(describe).collect::<Vec<_>>().join("; "),
+                    differing
+                        .iter()
+                        .flat_map(|g| g.participants.iter().cloned())
+                        .collect::<Vec<_>>()
+                        .join(",")
+                )
             }
             Unsupported::SmallCell { cell, participants } => write!(
                 f,
@@ -232,12 +324,16 @@ pub fn split_plot(
         if v.len() != cells_within {
             return Err(Unsupported::WrongCells {
                 row,
+                participant: None,
                 values: v.len(),
                 expected: cells_within,
             });
         }
         if v.iter().any(|x| !x.is_finite()) {
-            return Err(Unsupported::NotFinite { row });
+            return Err(Unsupported::NotFinite {
+                row,
+                participant: None,
+            });
         }
     }
     let mut dropped = Vec::new();
@@ -791,6 +887,7 @@ mod tests {
             err,
             Unsupported::WrongCells {
                 row: 3,
+                participant: None,
                 values: 5,
                 expected: 6
             }

@@ -26,13 +26,22 @@ pub mod timed;
 use std::io::Write;
 
 /// Writes `text` to stdout in one piece, after all work is done, so a failure never leaves
-/// half an answer on stdout.
+/// half an answer on stdout. A reader that has stopped reading (`amend study export | head -1`)
+/// ends the output quietly, as command-line tools do: a closed pipe is not an error.
 pub fn print_all(text: &str) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
-    out.write_all(text.as_bytes())?;
-    if !text.ends_with('\n') {
-        out.write_all(b"\n")?;
+    let written = out
+        .write_all(text.as_bytes())
+        .and_then(|()| {
+            if text.ends_with('\n') {
+                Ok(())
+            } else {
+                out.write_all(b"\n")
+            }
+        })
+        .and_then(|()| out.flush());
+    match written {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
     }
-    out.flush()?;
-    Ok(())
 }
