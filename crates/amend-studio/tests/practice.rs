@@ -219,7 +219,7 @@ async fn the_practice_round_comes_first_and_is_not_analysed() {
     let measure = |name: &str| -> Vec<String> {
         csv.lines()
             .filter(|l| l.split(',').nth(10) == Some(name))
-            .map(|l| l.rsplit(',').next().unwrap().to_string())
+            .map(|l| l.split(',').nth(11).unwrap().to_string())
             .collect()
     };
     assert_eq!(measure("frame_ms"), ["31"]);
