@@ -76,27 +76,7 @@ pub fn pooled(
     within: &[Within],
     values: &[Vec<f64>],
 ) -> Result<Pooled, Unsupported> {
-    let n = values.len();
-    if n == 0 {
-        return Err(Unsupported::NoParticipants);
-    }
-    let cells_within: usize = within.iter().map(|w| w.levels.len()).product();
-    for (row, v) in values.iter().enumerate() {
-        if v.len() != cells_within {
-            return Err(Unsupported::WrongCells {
-                row,
-                participant: None,
-                values: v.len(),
-                expected: cells_within,
-            });
-        }
-        if v.iter().any(|x| !x.is_finite()) {
-            return Err(Unsupported::NotFinite {
-                row,
-                participant: None,
-            });
-        }
-    }
+    let (n, cells_within) = super::split_plot::check_values(within, values)?;
     let rows = n * cells_within;
     let within_index = |c: usize, k: usize| -> usize {
         // The level of within factor k in within cell c (the first factor slowest).

@@ -309,12 +309,12 @@ fn members(mask: usize, names: &[(String, Vec<String>)]) -> Vec<String> {
         .collect()
 }
 
-/// Runs the split-plot ANOVA of `values` (one row per participant, one value per within cell).
-pub fn split_plot(
-    between: &[Between],
+/// Checks what both fits take: at least one participant, each with one finite value per
+/// within cell. Returns (participants, within cells).
+pub(crate) fn check_values(
     within: &[Within],
     values: &[Vec<f64>],
-) -> Result<SplitPlot, Unsupported> {
+) -> Result<(usize, usize), Unsupported> {
     let n = values.len();
     if n == 0 {
         return Err(Unsupported::NoParticipants);
@@ -336,6 +336,16 @@ pub fn split_plot(
             });
         }
     }
+    Ok((n, cells_within))
+}
+
+/// Runs the split-plot ANOVA of `values` (one row per participant, one value per within cell).
+pub fn split_plot(
+    between: &[Between],
+    within: &[Within],
+    values: &[Vec<f64>],
+) -> Result<SplitPlot, Unsupported> {
+    let (n, cells_within) = check_values(within, values)?;
     let mut dropped = Vec::new();
     // Between factors with their sorted levels and each participant's level index.
     let mut used_between: Vec<(String, Vec<String>)> = Vec::new();
@@ -917,5 +927,43 @@ mod tests {
         }];
         let err = split_plot(&d.between[..0], &one, &vec![vec![1.0]; 3]).unwrap_err();
         assert_eq!(err, Unsupported::NothingToTest);
+    }
+
+    /// `naming` puts the label of the row into the reasons that name a participant, and the
+    /// message then says it; other reasons and rows past the labels are left as they were.
+    #[test]
+    fn naming_replaces_the_row_with_the_label() {
+        let labels = vec!["P01".to_string(), "P07".to_string()];
+        let within = [Within {
+            name: "norm".into(),
+            levels: vec!["a".into(), "b".into()],
+        }];
+        let short = split_plot(&[], &within, &[vec![1.0, 2.0], vec![3.0]]).unwrap_err();
+        assert!(short.to_string().contains("row 1"), "{short}");
+        let named = short.naming(&labels);
+        assert_eq!(
+            named,
+            Unsupported::WrongCells {
+                row: 1,
+                participant: Some("P07".into()),
+                values: 1,
+                expected: 2,
+            }
+        );
+        assert!(named.to_string().contains("participant P07"), "{named}");
+        let nan = split_plot(&[], &within, &[vec![f64::NAN, 2.0]]).unwrap_err();
+        let named = nan.naming(&labels);
+        assert!(named.to_string().contains("participant P01"), "{named}");
+        // A row past the labels keeps its number; a reason without a row is unchanged.
+        let past = Unsupported::NotFinite {
+            row: 5,
+            participant: None,
+        }
+        .naming(&labels);
+        assert!(past.to_string().contains("row 5"), "{past}");
+        assert_eq!(
+            Unsupported::NothingToTest.naming(&labels),
+            Unsupported::NothingToTest
+        );
     }
 }
