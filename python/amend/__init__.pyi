@@ -313,11 +313,15 @@ class Learner:
         phi_corrected: ArrayLike,
         deformation: Optional[float] = None,
         scales: Optional[ArrayLike] = None,
+        ranges: Optional[ArrayLike] = None,
+        efficiency_change: Optional[float] = None,
     ) -> Dict[str, object]:
-        """Takes one correction into account from phi(xi) and phi(xibar) (plus, for
-        confidence, the deformation ||xibar - xi||_A^2 and the features' scales). Returns
-        {"change": array, "confidence": float | None, "feature": int | None}; a refused
-        observation changes nothing."""
+        """Takes one correction into account from phi(xi) and phi(xibar), plus what the
+        learner reads: for confidence the deformation ||xibar - xi||_A^2 and the features'
+        dual-norm scales, for one-feature the features' ranges, for the passive-aggressive
+        learners the efficiency change lambda (E(xibar) - E(xi)). Returns {"change": array,
+        "confidence": float | None, "feature": int | None, "scores": array | None, "loss":
+        float | None, "step_size": float | None}; a refused observation changes nothing."""
     def replay(self, history: Iterable[Union[Observed, Mapping[str, object], Step]]) -> List[Dict[str, object]]:
         """Observes every entry of ``history`` in order, each a ``Step.observed`` dict (or the
         same dict with lists, as ``amend step`` prints its history) or an :class:`Step`, by the

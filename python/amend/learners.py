@@ -1,8 +1,9 @@
-"""The four learners of the literature, as classes over :class:`amend.Learner`.
+"""The learners of the literature, as classes over :class:`amend.Learner`.
 
 ``Gradient`` is the paper's update w <- w - beta (phi(xibar) - phi(xi)); ``Kalman`` (Losey and
-O'Malley 2018), ``OneFeature`` (Bajcsy et al. 2018) and ``Confidence`` (Bobu et al. 2018) are
-the prior art's (docs/LEARNERS.md). ``make(name, beta)`` builds one by its stable name; ``replay(name, beta, history)`` rebuilds
+O'Malley 2018), ``OneFeature`` (Bajcsy et al. 2018), ``Confidence`` (Bobu et al. 2018) and the
+passive-aggressive updates ``PassiveAggressive``, ``PassiveAggressiveI`` and
+``PassiveAggressiveII`` (Crammer et al. 2006) are the prior art's (docs/LEARNERS.md). ``make(name, beta)`` builds one by its stable name; ``replay(name, beta, history)`` rebuilds
 one from the observations of earlier steps (``Step.observed``).
 """
 
@@ -10,7 +11,18 @@ from typing import Optional
 
 from amend._amend import Learner
 
-__all__ = ["Learner", "Gradient", "Kalman", "OneFeature", "Confidence", "make", "replay"]
+__all__ = [
+    "Learner",
+    "Gradient",
+    "Kalman",
+    "OneFeature",
+    "Confidence",
+    "PassiveAggressive",
+    "PassiveAggressiveI",
+    "PassiveAggressiveII",
+    "make",
+    "replay",
+]
 
 
 class Gradient(Learner):
@@ -28,7 +40,7 @@ class Kalman(Learner):
 
 
 class OneFeature(Learner):
-    """Only the feature the correction is most about moves (Bajcsy et al. 2018)."""
+    """Only the feature the correction changed most for its range moves (Bajcsy et al. 2018)."""
 
     def __new__(cls, beta: float, weights=None):
         return super().__new__(cls, "one-feature", beta, weights)
@@ -41,8 +53,32 @@ class Confidence(Learner):
         return super().__new__(cls, f"confidence:{float(threshold)!r}", beta, weights)
 
 
+class PassiveAggressive(Learner):
+    """PA: the smallest step after which the correction is preferred (Crammer et al. 2006);
+    beta multiplies it (1: the plain rule)."""
+
+    def __new__(cls, beta: float = 1.0, weights=None):
+        return super().__new__(cls, "passive-aggressive", beta, weights)
+
+
+class PassiveAggressiveI(Learner):
+    """PA-I: the PA step capped at the aggressiveness C (Crammer et al. 2006)."""
+
+    def __new__(cls, c: float, weights=None):
+        return super().__new__(cls, "passive-aggressive-i", c, weights)
+
+
+class PassiveAggressiveII(Learner):
+    """PA-II: the PA step shrunk by 1 / (2C) (Crammer et al. 2006)."""
+
+    def __new__(cls, c: float, weights=None):
+        return super().__new__(cls, "passive-aggressive-ii", c, weights)
+
+
 def make(name: str, beta: float, weights=None) -> Learner:
-    """A learner by its stable name: gradient, kalman[:DRIFT], one-feature, confidence[:TAU]."""
+    """A learner by its stable name: gradient, kalman[:DRIFT], one-feature, confidence[:TAU],
+    passive-aggressive, passive-aggressive-i, passive-aggressive-ii (beta is C for the last
+    two)."""
     return Learner(name, beta, weights)
 
 

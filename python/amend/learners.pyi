@@ -1,4 +1,4 @@
-"""The four learners of the literature (docs/LEARNERS.md), as classes over amend.Learner."""
+"""The learners of the literature (docs/LEARNERS.md), as classes over amend.Learner."""
 
 from typing import Iterable, Mapping, Optional, Union
 
@@ -33,8 +33,26 @@ class Confidence(Learner):
         cls, beta: float, weights: Optional[npt.ArrayLike] = None, threshold: float = 1.0
     ) -> Confidence: ...
 
+class PassiveAggressive(Learner):
+    """PA: the smallest step after which the correction is preferred (Crammer et al. 2006);
+    beta multiplies it (1: the plain rule). Needs the efficiency change."""
+
+    def __new__(cls, beta: float = 1.0, weights: Optional[npt.ArrayLike] = None) -> PassiveAggressive: ...
+
+class PassiveAggressiveI(Learner):
+    """PA-I: the PA step capped at the aggressiveness C."""
+
+    def __new__(cls, c: float, weights: Optional[npt.ArrayLike] = None) -> PassiveAggressiveI: ...
+
+class PassiveAggressiveII(Learner):
+    """PA-II: the PA step shrunk by 1 / (2C)."""
+
+    def __new__(cls, c: float, weights: Optional[npt.ArrayLike] = None) -> PassiveAggressiveII: ...
+
 def make(name: str, beta: float, weights: Optional[npt.ArrayLike] = None) -> Learner:
-    """A learner by its stable name: gradient, kalman[:DRIFT], one-feature, confidence[:TAU]."""
+    """A learner by its stable name: gradient, kalman[:DRIFT], one-feature, confidence[:TAU],
+    passive-aggressive, passive-aggressive-i, passive-aggressive-ii (beta is C for the last
+    two)."""
 
 def replay(
     name: str,

@@ -70,6 +70,16 @@ def test_propagation_profiles():
     assert free[20] > 0.0
 
 
+def test_a_correction_of_the_goal_says_how_to_free_it():
+    for call in [
+        lambda: amend.extrapolate(np.zeros((5, 1)), {4: [1.0]}),
+        lambda: amend.propagation("velocity", 5, 4),
+    ]:
+        with pytest.raises(amend.AmendError, match=r"goal is fixed.*free_goal=True"):
+            call()
+    np.testing.assert_allclose(amend.extrapolate(np.zeros((5, 1)), {4: [1.0]}, free_goal=True)[4], [1.0])
+
+
 def test_inputs_that_convert(rng):
     xi = rng.normal(size=(21, 14))
     c = {7: np.arange(7.0)}

@@ -167,3 +167,39 @@ def test_replay_refusals():
     np.testing.assert_array_equal(learner.weights, [0.5, 0.5])  # all or nothing
     with pytest.raises(amend.AmendError, match=r"history\[0\].*(deformation|geometry)"):
         learners.Confidence(1.0, weights=[0.0, 0.0]).replay([good])
+
+
+def test_one_feature_compares_changes_by_range():
+    learner = learners.OneFeature(1.0, weights=[0.0, 0.0])
+    # Feature 1 changed less, but its range is ten times smaller; a dual-norm scale is not read.
+    update = learner.observe([0.0, 0.0], [0.5, 0.1], scales=[1.0, 1e-9], ranges=[1.0, 0.1])
+    assert update["feature"] == 1
+    np.testing.assert_allclose(update["scores"], [0.5, 1.0], rtol=1e-15)
+    np.testing.assert_array_equal(learner.weights, [0.0, -0.1])
+
+
+def test_passive_aggressive_learners_by_hand():
+    # w = 0, d = -0.5, e = 1: the loss is 1 and ||d||^2 = 0.25, so PA steps tau = 4.
+    expected = {
+        learners.PassiveAggressive(): 4.0,
+        learners.PassiveAggressiveI(1.0): 1.0,  # min(C, l / ||d||^2)
+        learners.PassiveAggressiveII(1.0): 1.0 / (0.25 + 0.5),  # l / (||d||^2 + 1 / (2C))
+    }
+    for learner, tau in expected.items():
+        update = learner.observe([0.5], [0.0], efficiency_change=1.0)
+        assert update["loss"] == 1.0 and update["step_size"] == tau, learner.name
+        np.testing.assert_array_equal(learner.weights, [0.5 * tau])
+    assert learners.make("passive-aggressive-ii", 2.0).name == "passive-aggressive-ii"
+    with pytest.raises(amend.AmendError, match="efficiency_change"):
+        learners.PassiveAggressiveI(1.0).observe([0.5], [0.0])
+
+
+def test_one_feature_steps_replay_with_their_ranges(scene):
+    task = amend.Task(scene)
+    learner = learners.OneFeature(100.0)
+    plan = task.plan(np.zeros(3))
+    q = plan.trajectory[10] + np.array([0.0, -0.3, 0.0, 0.2, 0.0, 0.0, 0.0])
+    s = amend.step(task, plan, {10: q}, "velocity", learner)
+    assert len(s.observed["ranges"]) == 3 and "geometry" not in s.observed
+    fresh = learners.replay("one-feature", 100.0, [s.observed])
+    np.testing.assert_array_equal(fresh.weights, learner.weights)

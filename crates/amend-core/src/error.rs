@@ -51,7 +51,7 @@ pub enum Error {
     },
     /// A correction of the goal while the goal is fixed.
     #[error(
-        "correction at index {index}: the goal is fixed; correct an interior waypoint 1..={last_interior}, or leave the goal free (--free-goal)"
+        "correction at index {index}: the goal is fixed; correct an interior waypoint 1..={last_interior}"
     )]
     CorrectionAtGoal {
         /// The goal's index, T.
@@ -277,7 +277,7 @@ pub enum Error {
     },
     /// A learner name that does not parse.
     #[error(
-        "unknown learner '{given}', expected one of: gradient, kalman[:DRIFT], one-feature, confidence[:THRESHOLD], passive-aggressive{}",
+        "unknown learner '{given}', expected one of: gradient, kalman[:DRIFT], one-feature, confidence[:THRESHOLD], passive-aggressive, passive-aggressive-i, passive-aggressive-ii{}",
         suggestion.map(|s| format!(" (did you mean '{s}'?)")).unwrap_or_default()
     )]
     UnknownLearner {

@@ -49,8 +49,8 @@ pub use error::{Error, Result};
 pub use extrapolate::{extrapolate, propagation};
 pub use interpretation::{Interpretation, Interpreter};
 pub use learner::{
-    ConfidenceLearner, GradientLearner, KalmanLearner, Learner, LearnerSpec, Observation,
-    OneFeatureLearner, PassiveAggressiveLearner, Update, UpdateRule,
+    Aggressiveness, ConfidenceLearner, GradientLearner, KalmanLearner, Learner, LearnerSpec,
+    Observation, OneFeatureLearner, PassiveAggressiveLearner, Update, UpdateRule,
 };
 pub use names::closest;
 pub use norm::{

@@ -158,9 +158,10 @@ mod one_feature {
     use super::*;
 
     /// The negative log-likelihood, up to constants, of the feature change `d` if the person
-    /// meant feature `i`: the model of `one_feature.rs` with orthogonal gradients of norms
-    /// `scales`, d = delta s_i^2 e_i + noise of covariance diag(s^2), minimised over delta by
-    /// brute force on a grid refined around the best point.
+    /// meant feature `i`, in a model where each feature's change is on the scale of its range
+    /// r_k (`scales` here): d = delta r_i^2 e_i + noise of covariance diag(r^2), minimised over
+    /// delta by brute force on a grid refined around the best point. Its minimum over i is
+    /// what the learner's argmax of |d_k| / r_k must pick.
     fn misfit(d: &[f64], scales: &[f64], i: usize) -> f64 {
         let cost = |delta: f64| -> f64 {
             d.iter()
@@ -213,7 +214,7 @@ mod one_feature {
                 .with_initial(&w0)
                 .unwrap();
             let update = learner
-                .observe(&Observation::new(&planned, &corrected).with_scales(&scales))
+                .observe(&Observation::new(&planned, &corrected).with_ranges(&scales))
                 .unwrap();
             assert_eq!(
                 update.feature,
@@ -232,10 +233,10 @@ mod one_feature {
         }
     }
 
-    /// Scales given at construction act like the authors' feature ranges; an observation's
-    /// scales win over them.
+    /// Ranges given at construction act like the authors' feature ranges; an observation's
+    /// ranges win over them; the geometry's dual-norm scales are not read.
     #[test]
-    fn construction_scales_and_observation_scales() {
+    fn construction_ranges_and_observation_ranges() {
         let spec_built = LearnerSpec::OneFeature.build(2, 1.0, &[0.0, 0.0]).unwrap();
         let mut unit = spec_built;
         let update = unit
@@ -244,16 +245,49 @@ mod one_feature {
         assert_eq!(update.feature, Some(0), "unit scales: the raw argmax");
         let mut ranged = OneFeatureLearner::new(2, 1.0)
             .unwrap()
-            .with_scales(&[1.0, 0.1])
+            .with_ranges(&[1.0, 0.1])
             .unwrap();
+        assert_eq!(ranged.ranges(), &[1.0, 0.1]);
         let update = ranged
+            .clone()
             .observe(&Observation::new(&[0.0, 0.0], &[0.5, 0.1]))
             .unwrap();
         assert_eq!(update.feature, Some(1));
+        assert_eq!(update.scores, Some(vec![0.5, 1.0]));
         let update = ranged
-            .observe(&Observation::new(&[0.0, 0.0], &[0.5, 0.1]).with_scales(&[1.0, 1.0]))
+            .clone()
+            .observe(&Observation::new(&[0.0, 0.0], &[0.5, 0.1]).with_ranges(&[1.0, 1.0]))
             .unwrap();
         assert_eq!(update.feature, Some(0));
+        let update = ranged
+            .observe(&Observation::new(&[0.0, 0.0], &[0.5, 0.1]).with_scales(&[1.0, 1e-9]))
+            .unwrap();
+        assert_eq!(update.feature, Some(1), "the dual-norm scales are not read");
+    }
+
+    /// A feature that is almost flat along the plan (its gradient's dual norm 8.6e-7 on
+    /// study-conflict's cup, against 0.93 for the table) does not win by dividing by that
+    /// scale: with fixed ranges (the table's the arm's reach, the cup's 2), the feature that
+    /// changed most for its range is chosen. The numbers are the issue's measured case: the
+    /// correction changed the table by 0.066 and the cup by 0.018.
+    #[test]
+    fn a_flat_feature_does_not_win() {
+        let (planned, corrected) = ([0.0, 0.0], [0.066, 0.018]);
+        let dual_norm_scales = [0.93, 8.6e-7];
+        let mut learner = OneFeatureLearner::new(2, 1.0).unwrap();
+        let update = learner
+            .observe(
+                &Observation::new(&planned, &corrected)
+                    .with_scales(&dual_norm_scales)
+                    .with_ranges(&[0.98, 2.0]),
+            )
+            .unwrap();
+        assert_eq!(update.feature, Some(0), "the table, not the cup");
+        // What the dual-norm normalisation would have chosen: the cup, by 2.1e4 to 0.07.
+        assert_eq!(
+            OneFeatureLearner::infer(&corrected, &dual_norm_scales),
+            Some(1)
+        );
     }
 }
 
@@ -452,6 +486,7 @@ mod refusals {
         Observation::new(planned, corrected)
             .with_deformation(1.0)
             .with_scales(&[1.0, 1.0])
+            .with_ranges(&[1.0, 1.0])
             .with_efficiency_change(0.1)
     }
 
@@ -485,7 +520,7 @@ mod refusals {
     #[test]
     fn bad_observations_change_nothing() {
         let nan = [0.0, f64::NAN];
-        let cases: [(Observation<'_>, &str); 7] = [
+        let cases: [(Observation<'_>, &str); 9] = [
             (
                 good(&[0.0], &[0.0, 1.0]),
                 "phi(planned) has 1 entries, expected 2",
@@ -509,6 +544,14 @@ mod refusals {
             (
                 good(&[0.0, 1.0], &[1.0, 0.0]).with_scales(&[1.0, 0.0]),
                 "observation scale of feature 1 is 0, expected a finite number > 0",
+            ),
+            (
+                good(&[0.0, 1.0], &[1.0, 0.0]).with_ranges(&[1.0, 2.0, 3.0]),
+                "observation ranges has 3 entries, expected 2",
+            ),
+            (
+                good(&[0.0, 1.0], &[1.0, 0.0]).with_ranges(&[f64::NAN, 1.0]),
+                "observation range of feature 0 is NaN, expected a finite number > 0",
             ),
             (
                 good(&[0.0, 1.0], &[1.0, 0.0]).with_efficiency_change(f64::INFINITY),
@@ -644,7 +687,7 @@ mod refusals {
 
 mod passive_aggressive {
     use super::*;
-    use amend_core::PassiveAggressiveLearner;
+    use amend_core::{Aggressiveness, PassiveAggressiveLearner};
 
     /// The update is the Euclidean projection of w onto the half-space {w' : w' . d + e <= 0}:
     /// checked by its KKT conditions (the constraint holds with equality and the change is a
@@ -696,6 +739,103 @@ mod passive_aggressive {
             }
         }
     }
+
+    /// PA-I's objective 1/2 ||w' - w||^2 + C xi, PA-II's 1/2 ||w' - w||^2 + C xi^2, with the
+    /// smallest slack xi = max(0, w' . d + e) (Crammer et al. 2006, eqs. 4 and 5).
+    fn relaxed_objective(
+        aggressiveness: Aggressiveness,
+        c: f64,
+        w: &[f64],
+        next: &[f64],
+        d: &[f64],
+        e: f64,
+    ) -> f64 {
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let gap: Vec<f64> = next.iter().zip(w).map(|(a, b)| a - b).collect();
+        let slack = (dot(next, d) + e).max(0.0);
+        0.5 * dot(&gap, &gap)
+            + match aggressiveness {
+                Aggressiveness::Capped => c * slack,
+                Aggressiveness::Smoothed => c * slack * slack,
+                Aggressiveness::Unbounded => unreachable!("PA has no slack"),
+            }
+    }
+
+    /// PA-I and PA-II minimise their relaxed problems: no w' on a fine 1-D grid along d
+    /// (refined around its best point), and none of 500 random points of weight space, has a
+    /// smaller objective than the learner's answer (to 1e-12 relative); and the reported loss
+    /// and step size are l = w . d + e and the step taken. C = beta.
+    #[test]
+    fn pa_i_and_pa_ii_solve_their_relaxed_problems() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2006);
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        for case in 0..200 {
+            let k = rng.random_range(1..6);
+            let w = vector(&mut rng, k, 2.0);
+            let wanted = vector(&mut rng, k, 1.0);
+            let (planned, corrected, d) = pair(&mut rng, &wanted);
+            let e = rng.random_range(-1.0..3.0);
+            let c = 10f64.powf(rng.random_range(-2.0..2.0));
+            for aggressiveness in [Aggressiveness::Capped, Aggressiveness::Smoothed] {
+                let mut learner =
+                    PassiveAggressiveLearner::with_aggressiveness(k, c, aggressiveness)
+                        .unwrap()
+                        .with_initial(&w)
+                        .unwrap();
+                let o = Observation::new(&planned, &corrected).with_efficiency_change(e);
+                let update = learner.observe(&o).unwrap();
+                let next = learner.weights().to_vec();
+                let loss = dot(&w, &d) + e;
+                assert_eq!(update.loss, Some(loss), "case {case}");
+                let tau = update.step_size.unwrap();
+                for ((n, w), v) in next.iter().zip(&w).zip(&d) {
+                    assert!((n - (w - tau * v)).abs() < 1e-12 * (1.0 + w.abs()));
+                }
+                let best = relaxed_objective(aggressiveness, c, &w, &next, &d, e);
+                let tolerance = 1e-12 * (1.0 + best.abs());
+                let along =
+                    |t: f64| -> Vec<f64> { w.iter().zip(&d).map(|(w, v)| w - t * v).collect() };
+                let (mut lo, mut hi) = (
+                    -10.0 * c.max(1.0),
+                    10.0 * c.max(1.0) + 10.0 * loss.abs() / dot(&d, &d).max(1e-300),
+                );
+                for _ in 0..40 {
+                    let step = (hi - lo) / 200.0;
+                    let t = (0..=200)
+                        .map(|j| lo + j as f64 * step)
+                        .min_by(|a, b| {
+                            relaxed_objective(aggressiveness, c, &w, &along(*a), &d, e).total_cmp(
+                                &relaxed_objective(aggressiveness, c, &w, &along(*b), &d, e),
+                            )
+                        })
+                        .unwrap();
+                    let value = relaxed_objective(aggressiveness, c, &w, &along(t), &d, e);
+                    assert!(
+                        value >= best - tolerance,
+                        "case {case} {aggressiveness:?}: tau {t} beats {tau}"
+                    );
+                    (lo, hi) = (t - step, t + step);
+                }
+                for _ in 0..500 {
+                    let other: Vec<f64> = next
+                        .iter()
+                        .map(|n| {
+                            n + rng.random_range(-1.0..1.0)
+                                * 10f64.powf(rng.random_range(-6.0..0.0))
+                        })
+                        .collect();
+                    let value = relaxed_objective(aggressiveness, c, &w, &other, &d, e);
+                    assert!(
+                        value >= best - tolerance,
+                        "case {case} {aggressiveness:?}: a random point beats it"
+                    );
+                }
+                if loss <= 0.0 {
+                    assert_eq!(next, w, "case {case}: already preferred");
+                }
+            }
+        }
+    }
 }
 
 mod names {
@@ -711,14 +851,16 @@ mod names {
                 "kalman",
                 "one-feature",
                 "confidence",
-                "passive-aggressive"
+                "passive-aggressive",
+                "passive-aggressive-i",
+                "passive-aggressive-ii"
             ]
         );
         assert_eq!(LearnerSpec::default(), LearnerSpec::Gradient);
         let set: HashSet<LearnerSpec> = LearnerSpec::all().into_iter().collect();
-        assert_eq!(set.len(), 5);
+        assert_eq!(set.len(), 7);
         let tuned: Vec<bool> = LearnerSpec::all().iter().map(|s| s.tunes_rate()).collect();
-        assert_eq!(tuned, [true, true, true, true, false]);
+        assert_eq!(tuned, [true, true, true, true, false, true, true]);
     }
 
     #[test]
@@ -766,7 +908,17 @@ mod names {
             .unwrap();
         assert_eq!(
             serde_json::to_string(&update).unwrap(),
-            r#"{"change":[0.0,-0.5],"confidence":null,"feature":1}"#
+            r#"{"change":[0.0,-0.5],"confidence":null,"feature":1,"scores":[0.0,0.5]}"#
+        );
+        let mut learner = LearnerSpec::PassiveAggressiveI
+            .build(1, 1.0, &[0.0])
+            .unwrap();
+        let update = learner
+            .observe(&Observation::new(&[0.5], &[0.0]).with_efficiency_change(1.0))
+            .unwrap();
+        assert_eq!(
+            serde_json::to_string(&update).unwrap(),
+            r#"{"change":[0.5],"confidence":null,"feature":null,"loss":1.0,"step_size":1.0}"#
         );
     }
 }

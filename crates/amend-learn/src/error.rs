@@ -26,7 +26,7 @@ pub enum LearnError {
         names: String,
     },
     /// The norm's matrix at the correction cannot be factorised (measuring a correction's
-    /// geometry for the confidence and one-feature learners).
+    /// geometry for the confidence learner).
     #[error(
         "cannot measure the correction in the norm: {what} is not positive definite or is singular"
     )]

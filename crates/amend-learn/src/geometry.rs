@@ -1,5 +1,5 @@
 //! The geometry of a correction in the norm's inner product, for the learners that weigh how
-//! well the features explain it (`confidence`, and `one-feature`'s normalisation): the squared
+//! well the features explain it (`confidence`): the squared
 //! size of the deformation, D = sum_j ||xibar_j - xi_j||_A^2, and each feature's dual gradient
 //! norm, s_k^2 = sum_j g_kj^T A^{-1} g_kj, both on the deformations that keep the start and
 //! goal fixed (docs/LEARNERS.md).

@@ -29,7 +29,7 @@ pub use geometry::{Geometry, geometry};
 pub use reference::{Reference, Score};
 pub use scene_task::{PreferenceTask, SceneTask};
 pub use step::{
-    BeliefState, Observed, Step, check_weights, efficiency_change_for, geometry_for, learn, step,
-    step_interpreted,
+    BeliefState, Observed, Step, check_weights, efficiency_change_for, geometry_for, learn,
+    ranges_for, step, step_interpreted,
 };
 pub use task::Task;

@@ -206,6 +206,11 @@ impl Task for SceneTask {
             .collect()
     }
 
+    fn feature_ranges(&self) -> Vec<f64> {
+        let scales = self.task.features().scales();
+        self.learned.iter().map(|&k| scales[k]).collect()
+    }
+
     fn truth_feature_names(&self) -> &[String] {
         &self.truth_names
     }

@@ -27,6 +27,9 @@ pub struct Observed {
     /// absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub efficiency_change: Option<f64>,
+    /// The task's feature ranges, for the learners that read them (one-feature; else absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ranges: Option<Vec<f64>>,
 }
 
 /// An adaptive interpretation's belief after a correction: each candidate norm and its
@@ -76,12 +79,18 @@ pub struct Step {
     /// phi(xibar).
     pub phi_corrected: Vec<f64>,
     /// The correction's size and the features' dual gradient norms in the norm, computed only
-    /// for the learners that read them (confidence, one-feature).
+    /// for the learners that read them (confidence).
     pub geometry: Option<Geometry>,
     /// lambda (E(xibar) - E(xi)), computed only for the learners that read it.
     pub efficiency_change: Option<f64>,
+    /// The task's feature ranges, given only to the learners that read them (one-feature).
+    pub ranges: Option<Vec<f64>>,
+    /// xi: the plan that was corrected.
+    pub planned: Trajectory,
     /// The weights before the correction.
     pub weights_before: Vec<f64>,
+    /// The learner's covariance before the update, row by row, if it keeps one.
+    pub covariance_before: Option<Vec<Vec<f64>>>,
     /// The weights after it (what the new plan was made with).
     pub weights: Vec<f64>,
     /// What the learner reported of the update (its change, confidence, chosen feature).
@@ -130,6 +139,9 @@ pub fn learn(learner: &mut dyn Learner, observed: &Observed) -> Result<Update, L
             .with_deformation(g.deformation)
             .with_scales(&g.scales);
     }
+    if let Some(r) = &observed.ranges {
+        observation = observation.with_ranges(r);
+    }
     Ok(learner.observe(&observation)?)
 }
 
@@ -141,8 +153,24 @@ impl Step {
             phi_corrected: self.phi_corrected.clone(),
             geometry: self.geometry.clone(),
             efficiency_change: self.efficiency_change,
+            ranges: self.ranges.clone(),
         }
     }
+}
+
+/// The task's feature ranges if `learner` reads them (else None): what [`step`] passes, and
+/// what a caller replaying stored corrections passes the same way.
+pub fn ranges_for<T: Task + ?Sized>(learner: &dyn Learner, task: &T) -> Option<Vec<f64>> {
+    learner.wants_ranges().then(|| task.feature_ranges())
+}
+
+/// A learner's covariance row by row, if it keeps one.
+fn covariance_rows(learner: &dyn Learner) -> Option<Vec<Vec<f64>>> {
+    learner.covariance().map(|c| {
+        c.row_iter()
+            .map(|row| row.iter().copied().collect())
+            .collect()
+    })
 }
 
 /// Checks that `weights` fit `task`'s learned features and are finite.
@@ -215,6 +243,7 @@ pub fn step_interpreted<T: Task + ?Sized>(
 ) -> Result<Step, LearnError> {
     let weights_before = learner.weights().to_vec();
     check_weights(task, &weights_before)?;
+    let covariance_before = covariance_rows(learner);
     let mut reading = interpreter.clone();
     let corrected = reading.interpret(plan, corrections, Goal::Fixed)?;
     let observed = Observed {
@@ -222,6 +251,7 @@ pub fn step_interpreted<T: Task + ?Sized>(
         phi_corrected: task.features(&corrected),
         geometry: geometry_for(learner, task, reading.norm(), plan, &corrected, corrections)?,
         efficiency_change: efficiency_change_for(learner, task, plan, &corrected),
+        ranges: ranges_for(learner, task),
     };
     let mut stepped = learner.clone_box();
     let update = learn(stepped.as_mut(), &observed)?;
@@ -232,6 +262,7 @@ pub fn step_interpreted<T: Task + ?Sized>(
         phi_corrected,
         geometry,
         efficiency_change,
+        ranges,
     } = observed;
     // Every check has passed: the learner and the interpreter move together.
     learn(
@@ -241,15 +272,13 @@ pub fn step_interpreted<T: Task + ?Sized>(
             phi_corrected: phi_corrected.clone(),
             geometry: geometry.clone(),
             efficiency_change,
+            ranges: ranges.clone(),
         },
     )?;
     *interpreter = reading;
-    let covariance = learner.covariance().map(|c| {
-        c.row_iter()
-            .map(|row| row.iter().copied().collect())
-            .collect()
-    });
+    let covariance = covariance_rows(learner);
     let belief = interpreter.belief().map(BeliefState::of);
+    let planned = plan.clone();
     let plan = task.plan(&weights, Some(plan));
     Ok(Step {
         corrections: corrections.to_vec(),
@@ -258,7 +287,10 @@ pub fn step_interpreted<T: Task + ?Sized>(
         phi_corrected,
         geometry,
         efficiency_change,
+        ranges,
+        planned,
         weights_before,
+        covariance_before,
         weights,
         update,
         covariance,

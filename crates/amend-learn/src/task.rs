@@ -40,6 +40,14 @@ pub trait Task: Sync {
         gradients
     }
 
+    /// A range r_k > 0 per learned feature, fixed for the task: how far the feature can go
+    /// over the workspace (the one-feature learner compares |d_k| / r_k). By default all 1;
+    /// [`crate::SceneTask`] gives each robot feature's declared range (its scale: the reach
+    /// for the table heights, the radius for keep-away features, 2 for the cup's tilt).
+    fn feature_ranges(&self) -> Vec<f64> {
+        vec![1.0; self.feature_names().len()]
+    }
+
     /// The names of the features the person's true weights apply to.
     fn truth_feature_names(&self) -> &[String] {
         self.feature_names()

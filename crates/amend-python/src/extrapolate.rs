@@ -52,8 +52,18 @@ pub fn corrections(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Correction>> {
     Ok(out)
 }
 
+/// A refused correction of the goal, with how these functions leave it free.
+fn free_goal_hint(error: amend_core::Error) -> String {
+    match error {
+        amend_core::Error::CorrectionAtGoal { .. } => {
+            format!("{error}, or leave the goal free (free_goal=True)")
+        }
+        other => other.to_string(),
+    }
+}
+
 fn run(xi: &Trajectory, c: &[Correction], norm: &Norm, goal: Goal) -> PyResult<Trajectory> {
-    guarded(|| amend_core::extrapolate(xi, c, norm, goal))
+    guarded(|| amend_core::extrapolate(xi, c, norm, goal).map_err(free_goal_hint))
 }
 
 /// The trajectory the person intended: xi (n x D) corrected at the given waypoints, the
@@ -113,7 +123,7 @@ pub fn extrapolate_many<'py>(
             let mut values = Vec::with_capacity(sets.len() * n * dof);
             for (k, c) in sets.iter().enumerate() {
                 let xibar = amend_core::extrapolate(&xi, c, &norm, goal)
-                    .map_err(|e| format!("corrections[{k}]: {e}"))?;
+                    .map_err(|e| format!("corrections[{k}]: {}", free_goal_hint(e)))?;
                 values.extend_from_slice(xibar.as_flat());
             }
             Ok::<_, String>(values)
@@ -135,6 +145,7 @@ pub fn propagation<'py>(
     free_goal: bool,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let norm = norm_arg(norm)?;
-    let weights = guarded(|| amend_core::propagation(&norm, n, at, goal(free_goal)))?;
+    let weights =
+        guarded(|| amend_core::propagation(&norm, n, at, goal(free_goal)).map_err(free_goal_hint))?;
     Ok(vector_array(py, weights))
 }

@@ -1,5 +1,6 @@
-//! `amend.Learner`: the four learners of the literature behind one class (the subclasses
-//! `amend.learners.Gradient`, `Kalman`, `OneFeature`, `Confidence` are in Python).
+//! `amend.Learner`: the learners of the literature behind one class (the subclasses
+//! `amend.learners.Gradient`, `Kalman`, `OneFeature`, `Confidence`, `PassiveAggressive`,
+//! `PassiveAggressiveI`, `PassiveAggressiveII` are in Python).
 
 use amend_core::{Learner, LearnerSpec, Observation, Update};
 use amend_learn::Observed;
@@ -12,8 +13,9 @@ use crate::pyjson::to_json;
 
 /// A rule that turns corrections into weights.
 ///
-/// Built from a name (`gradient`, `kalman[:DRIFT]`, `one-feature`, `confidence[:THRESHOLD]`),
-/// a rate beta and optionally w_0. Without w_0 the learner is sized by its first use (zeros).
+/// Built from a name (`gradient`, `kalman[:DRIFT]`, `one-feature`, `confidence[:THRESHOLD]`,
+/// `passive-aggressive`, `passive-aggressive-i`, `passive-aggressive-ii`), a rate beta and
+/// optionally w_0. Without w_0 the learner is sized by its first use (zeros).
 #[pyclass(module = "amend._amend", name = "Learner", subclass)]
 pub struct PyLearner {
     spec: LearnerSpec,
@@ -64,12 +66,16 @@ fn observed_of(obj: &Bound<'_, PyAny>, at: &str) -> PyResult<Observed> {
 }
 
 /// What one update did, as a dict: change (array), confidence (float or None), feature (int
-/// or None).
+/// or None), scores (one-feature's |d_k| / r_k, array or None), loss and step_size (the
+/// passive-aggressive learners', float or None).
 pub fn update_dict<'py>(py: Python<'py>, update: &Update) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     out.set_item("change", vector_array(py, update.change.clone()))?;
     out.set_item("confidence", update.confidence)?;
     out.set_item("feature", update.feature)?;
+    out.set_item("scores", update.scores.clone().map(|s| vector_array(py, s)))?;
+    out.set_item("loss", update.loss)?;
+    out.set_item("step_size", update.step_size)?;
     Ok(out)
 }
 
@@ -125,11 +131,13 @@ impl PyLearner {
         Some(flat_array(py, c.nrows(), c.ncols(), values))
     }
 
-    /// Takes one correction into account: phi(xi) and phi(xibar), plus the correction's
-    /// geometry for the learners that read it (confidence needs both; one-feature reads the
-    /// scales when given). Returns the update as a dict; a refused observation changes
-    /// nothing.
-    #[pyo3(signature = (phi, phi_corrected, deformation = None, scales = None))]
+    /// Takes one correction into account: phi(xi) and phi(xibar), plus what the learner
+    /// reads: confidence the correction's deformation and the features' dual-norm scales,
+    /// one-feature the features' ranges (all 1 when not given), the passive-aggressive
+    /// learners the efficiency change lambda (E(xibar) - E(xi)). Returns the update as a dict;
+    /// a refused observation changes nothing.
+    #[pyo3(signature = (phi, phi_corrected, deformation = None, scales = None, ranges = None, efficiency_change = None))]
+    #[allow(clippy::too_many_arguments)]
     fn observe<'py>(
         &mut self,
         py: Python<'py>,
@@ -137,10 +145,13 @@ impl PyLearner {
         phi_corrected: &Bound<'py, PyAny>,
         deformation: Option<f64>,
         scales: Option<&Bound<'py, PyAny>>,
+        ranges: Option<&Bound<'py, PyAny>>,
+        efficiency_change: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let phi = vector(phi, "phi")?;
         let phi_corrected = vector(phi_corrected, "phi_corrected")?;
         let scales = scales.map(|s| vector(s, "scales")).transpose()?;
+        let ranges = ranges.map(|r| vector(r, "ranges")).transpose()?;
         let learner = self.sized(phi.len())?;
         let update = guarded(|| {
             let mut observation = Observation::new(&phi, &phi_corrected);
@@ -149,6 +160,12 @@ impl PyLearner {
             }
             if let Some(s) = &scales {
                 observation = observation.with_scales(s);
+            }
+            if let Some(r) = &ranges {
+                observation = observation.with_ranges(r);
+            }
+            if let Some(e) = efficiency_change {
+                observation = observation.with_efficiency_change(e);
             }
             learner.observe(&observation)
         })?;

@@ -159,7 +159,8 @@ pub struct LearningSettings {
     /// The interpretation: a norm name (`euclidean`, `velocity`, `rbf:3`, ...) or
     /// `adaptive[:NORM,...]`.
     pub norm: String,
-    /// The learner (`gradient`, `kalman`, `one-feature`, `confidence`, `passive-aggressive`).
+    /// The learner (`gradient`, `kalman`, `one-feature`, `confidence`, `passive-aggressive`,
+    /// `passive-aggressive-i`, `passive-aggressive-ii`; docs/LEARNERS.md).
     pub learner: String,
     /// The learning rate beta.
     pub beta: f64,

@@ -36,8 +36,9 @@ pub struct ExperimentConfig {
     /// adaptive.
     pub norms: Vec<Interpretation>,
     /// Learners compared (`gradient`, `kalman`, `one-feature`, `confidence`,
-    /// `passive-aggressive`), in the random environments and the study alike. Default
-    /// ["gradient", "passive-aggressive"]: the paper's update with its tuned beta, and the one
+    /// `passive-aggressive`, `passive-aggressive-i`, `passive-aggressive-ii`), in the random
+    /// environments and the study alike. Default ["gradient", "passive-aggressive"]: the
+    /// paper's update with its tuned beta, and the one
     /// whose step each correction sets, which nothing tunes (docs/LEARNERS.md), for every
     /// interpretation, `adaptive` included (docs/ADAPTIVE.md).
     pub learners: Vec<LearnerSpec>,

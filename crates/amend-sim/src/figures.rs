@@ -98,12 +98,17 @@ const NORM_LOOKS: [(&str, Look); 9] = [
 ];
 
 /// Every learner in one colour in the learners figure.
-const LEARNER_LOOKS: [(&str, Look); 5] = [
+const LEARNER_LOOKS: [(&str, Look); 7] = [
     ("gradient", Look::solid(RGBColor(0, 114, 178))),
     ("kalman", Look::solid(RGBColor(230, 159, 0))),
     ("one-feature", Look::solid(RGBColor(0, 158, 115))),
     ("confidence", Look::solid(RGBColor(213, 94, 0))),
     ("passive-aggressive", Look::solid(RGBColor(120, 80, 160))),
+    ("passive-aggressive-i", Look::solid(RGBColor(86, 180, 233))),
+    (
+        "passive-aggressive-ii",
+        Look::solid(RGBColor(204, 121, 167)),
+    ),
 ];
 
 /// For a label in neither table (another kernel width, a new learner): dashed, in one of these,
@@ -561,7 +566,17 @@ fn grid_figure(
         "{heading} ({}{lines_note})",
         band_note(band, bands_clipped(&all, range))
     );
-    let size = ((column_width * nc as u32).max(720), 280 * nr as u32 + 56);
+    // Wide enough for the one-row legend too (about 7.5 pixels per character at its 13 px,
+    // plus each entry's sample line and gap): seven learners do not fit two 380-pixel columns.
+    let legend_width: u32 = legend
+        .iter()
+        .map(|(name, _)| 50 + (7.5 * name.chars().count() as f64).ceil() as u32)
+        .sum::<u32>()
+        + 40;
+    let size = (
+        (column_width * nc as u32).max(720).max(legend_width),
+        280 * nr as u32 + 56,
+    );
     macro_rules! draw {
         () => {
             |root| {
@@ -614,9 +629,15 @@ pub fn study_figure(rows: &[ResultRow], dir: &Path) -> Result<Vec<PathBuf>, SimE
     )
 }
 
+/// The most panels side by side in a figure that must stay readable at page width.
+const MAX_COLUMNS: usize = 4;
+
 /// The learners compared: median normalised cost per iteration over every random environment
 /// of every cell, one line per learner, one panel per (hidden object types, norm). Drawn only
-/// when the results hold more than one learner or a misspecified case.
+/// when the results hold more than one learner or a misspecified case. The panels wrap into a
+/// grid at most [`MAX_COLUMNS`] wide: one case (every feature known) fills rows of norms; more
+/// cases put one case per row while the norms fit in a row, else one norm per row with the
+/// cases side by side.
 pub fn learners_figure(rows: &[ResultRow], dir: &Path) -> Result<Vec<PathBuf>, SimError> {
     let sim: Vec<&ResultRow> = rows.iter().filter(|r| r.experiment == "sim").collect();
     let learners = distinct(&sim, |r| &r.learner);
@@ -628,9 +649,28 @@ pub fn learners_figure(rows: &[ResultRow], dir: &Path) -> Result<Vec<PathBuf>, S
     }
     let norms = norms_in(&sim);
     let legend = entries(&learners, learner_look);
-    let panels: Vec<(String, Vec<(String, Line)>)> = hidden
-        .iter()
-        .flat_map(|&h| norms.iter().map(move |n| (h, n)))
+    let by_norm = hidden.len() > 1 && norms.len() > MAX_COLUMNS;
+    let order: Vec<(usize, &String)> = if by_norm {
+        norms
+            .iter()
+            .flat_map(|n| hidden.iter().map(move |&h| (h, n)))
+            .collect()
+    } else {
+        hidden
+            .iter()
+            .flat_map(|&h| norms.iter().map(move |n| (h, n)))
+            .collect()
+    };
+    let (rows, columns) = if hidden.len() == 1 {
+        let columns = norms.len().min(MAX_COLUMNS);
+        (norms.len().div_ceil(columns), columns)
+    } else if by_norm {
+        (norms.len(), hidden.len())
+    } else {
+        (hidden.len(), norms.len())
+    };
+    let panels: Vec<(String, Vec<(String, Line)>)> = order
+        .into_iter()
         .map(|(h, n)| {
             let cell: Vec<&ResultRow> = sim
                 .iter()
@@ -655,7 +695,7 @@ pub fn learners_figure(rows: &[ResultRow], dir: &Path) -> Result<Vec<PathBuf>, S
         "learners: median normalised cost per iteration over all cells",
         "interquartile range",
         &panels,
-        (hidden.len(), norms.len(), 380),
+        (rows, columns, 380),
         &legend,
         learner_look,
     )

@@ -156,12 +156,16 @@ fn two_adaptive_steps_from_the_command_line_equal_two_steps_of_one_belief() {
     assert!(ok, "{err}");
     let one: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(one["norm"], "adaptive");
-    assert_eq!(one["corrected"].as_array().unwrap().len(), 1);
+    assert_eq!(one["earlier"].as_array().unwrap().len(), 1);
+    assert!(
+        one["corrected"]["waypoints"].is_array(),
+        "xibar under its own key"
+    );
     let request = json!({
         "corrections": [c2],
         "plan": one["plan"]["trajectory"],
         "history": one["history"],
-        "corrected": one["corrected"],
+        "earlier": one["earlier"],
     });
     let (ok, out, err) = amend_step(&args, &request);
     assert!(ok, "{err}");
@@ -185,7 +189,7 @@ fn bad_steps_are_refused_with_the_reason() {
     let cases: [(&[&str], Value, &str); 6] = [
         (
             &["--scene", "study-wide", "--norm", "velocity"],
-            json!({"corrections": [], "corrected": [{"trajectory": {"waypoints": [[0.0], [0.0], [0.0]]}, "corrections": []}]}),
+            json!({"corrections": [], "earlier": [{"trajectory": {"waypoints": [[0.0], [0.0], [0.0]]}, "corrections": []}]}),
             "only --norm adaptive reads",
         ),
         (
@@ -233,5 +237,162 @@ fn bad_steps_are_refused_with_the_reason() {
         assert!(!ok, "{args:?} should fail");
         assert!(out.is_empty(), "partial output: {out}");
         assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
+    }
+}
+
+/// The README's correction (waypoint 10 of 21) on study-conflict, learning the table, over
+/// the table, the laptop and the cup with `one-feature`: the choice is the argmax of
+/// |d_k| / r_k recomputed here from the printed phi and the features' declared ranges (read
+/// from the robot crate, not from the answer), and it is the table, which the correction
+/// changed most for its range, not a feature that is flat along the plan.
+#[test]
+fn one_feature_picks_the_feature_changed_most_for_its_range() {
+    let features = ["table", "over_table", "laptop", "cup"];
+    let request =
+        json!({"corrections": [{"index": 10, "q": [4.3, 2.6, 0.0, 2.0, -1.6, 2.6, 0.0]}]});
+    let args = [
+        "--scene",
+        "study-conflict",
+        "--norm",
+        "velocity",
+        "--learner",
+        "one-feature",
+        "--features",
+        "table,over_table,laptop,cup",
+    ];
+    let (ok, out, err) = amend_step(&args, &request);
+    assert!(ok, "{err}");
+    let answer: Value = serde_json::from_str(&out).unwrap();
+    let phi: Vec<f64> = serde_json::from_value(answer["phi"].clone()).unwrap();
+    let phi_bar: Vec<f64> = serde_json::from_value(answer["phi_corrected"].clone()).unwrap();
+
+    let robot = Arc::new(Robot::jaco2());
+    let scene = Scene::builtin("study-conflict", &robot).unwrap();
+    let set = amend_robot::FeatureSet::from_scene(robot, &scene);
+    let ranges: Vec<f64> = features
+        .iter()
+        .map(|n| set.scales()[set.index(n).unwrap()])
+        .collect();
+    let printed: Vec<f64> = serde_json::from_value(answer["ranges"].clone()).unwrap();
+    assert_eq!(printed, ranges, "the ranges used are printed");
+    let scores: Vec<f64> = phi
+        .iter()
+        .zip(&phi_bar)
+        .zip(&ranges)
+        .map(|((p, c), r)| ((c - p) / r).abs())
+        .collect();
+    let printed: Vec<f64> = serde_json::from_value(answer["update"]["scores"].clone()).unwrap();
+    for (a, b) in printed.iter().zip(&scores) {
+        assert!(
+            (a - b).abs() <= 1e-15 * b.abs().max(1.0),
+            "{printed:?} vs {scores:?}"
+        );
+    }
+    let best = (0..4)
+        .max_by(|a, b| scores[*a].total_cmp(&scores[*b]))
+        .unwrap();
+    assert_eq!(answer["update"]["feature"], json!(best));
+    assert_eq!(features[best], "table", "scores {scores:?}");
+    let changed: Vec<f64> = serde_json::from_value(answer["update"]["change"].clone()).unwrap();
+    for (k, c) in changed.iter().enumerate() {
+        assert_eq!(
+            *c != 0.0,
+            k == best,
+            "only the chosen weight moves: {changed:?}"
+        );
+    }
+    // xi is printed beside xibar, each under its own key.
+    assert_eq!(answer["planned"]["waypoints"].as_array().unwrap().len(), 21);
+    assert_eq!(
+        answer["corrected"]["waypoints"].as_array().unwrap().len(),
+        21
+    );
+}
+
+/// The passive-aggressive learners print the loss and the step they took, and PA-I's step
+/// is capped at C = beta.
+#[test]
+fn passive_aggressive_prints_its_loss_and_step() {
+    let request =
+        json!({"corrections": [{"index": 10, "q": [4.3, 2.6, 0.0, 2.0, -1.6, 2.6, 0.0]}]});
+    let mut steps = Vec::new();
+    for learner in ["passive-aggressive", "passive-aggressive-i"] {
+        let args = [
+            "--scene",
+            "study-wide",
+            "--norm",
+            "velocity",
+            "--learner",
+            learner,
+            "--beta",
+            "1",
+        ];
+        let (ok, out, err) = amend_step(&args, &request);
+        assert!(ok, "{learner}: {err}");
+        let answer: Value = serde_json::from_str(&out).unwrap();
+        let update = &answer["update"];
+        let phi: Vec<f64> = serde_json::from_value(answer["phi"].clone()).unwrap();
+        let phi_bar: Vec<f64> = serde_json::from_value(answer["phi_corrected"].clone()).unwrap();
+        let d: Vec<f64> = phi_bar.iter().zip(&phi).map(|(a, b)| a - b).collect();
+        let e = answer["efficiency_change"].as_f64().unwrap();
+        // From w = 0 the loss is the efficiency change alone.
+        assert_eq!(update["loss"].as_f64().unwrap(), e, "{learner}");
+        let tau = update["step_size"].as_f64().unwrap();
+        let squared: f64 = d.iter().map(|v| v * v).sum();
+        let plain = e.max(0.0) / squared;
+        let want = if learner == "passive-aggressive" {
+            plain
+        } else {
+            plain.min(1.0)
+        };
+        assert!(
+            (tau - want).abs() <= 1e-12 * want.max(1.0),
+            "{learner}: {tau} vs {want}"
+        );
+        steps.push(tau);
+    }
+    assert!(steps[1] <= 1.0 && steps[1] <= steps[0], "{steps:?}");
+}
+
+/// A correction outside the joint limits, or at the goal, is refused with the joint, its
+/// value and its limits (or the interior range), and nothing is printed; the goal's message
+/// names no flag this command lacks.
+#[test]
+fn corrections_outside_the_limits_or_at_the_goal_are_refused() {
+    let args = ["--scene", "study-wide", "--norm", "velocity"];
+    // Joint 4 of the JACO2 lies in [0.5236, 5.7596] rad (kinova-ros's j2s7s300 URDF).
+    let below = json!({"corrections": [{"index": 10, "q": [4.3, 2.6, 0.0, 0.3, -1.6, 2.6, 0.0]}]});
+    let (ok, out, err) = amend_step(&args, &below);
+    assert!(!ok && out.is_empty(), "{out}");
+    for needle in [
+        "corrections[0] (waypoint 10)",
+        "is 0.3",
+        "0.5235",
+        "nothing was learned",
+    ] {
+        assert!(err.contains(needle), "{err:?} lacks {needle:?}");
+    }
+    let goal = json!({"corrections": [{"index": 20, "q": [4.3, 2.6, 0.0, 2.0, -1.6, 2.6, 0.0]}]});
+    let (ok, out, err) = amend_step(&args, &goal);
+    assert!(!ok && out.is_empty(), "{out}");
+    assert!(err.contains("the goal is fixed"), "{err}");
+    assert!(err.contains("1..=19"), "{err}");
+    assert!(!err.contains("--free-goal"), "{err}");
+}
+
+/// `--help` names every learner with a line on what it does.
+#[test]
+fn help_lists_every_learner() {
+    let out = Process::new(env!("CARGO_BIN_EXE_amend"))
+        .args(["step", "--help"])
+        .output()
+        .unwrap();
+    let help = String::from_utf8(out.stdout).unwrap();
+    for spec in LearnerSpec::all() {
+        let name = spec.label();
+        assert!(
+            help.lines().any(|l| l.trim_start().starts_with(&name)),
+            "{name} missing from --help:\n{help}"
+        );
     }
 }

@@ -10,10 +10,11 @@
 //! | [`KalmanLearner`] | `kalman.rs` | Gaussian belief over w, Kalman update | Losey and O'Malley 2018 |
 //! | [`OneFeatureLearner`] | `one_feature.rs` | update only the inferred feature | Bajcsy et al. 2018 |
 //! | [`ConfidenceLearner`] | `confidence.rs` | step scaled by how well phi explains it | Bobu et al. 2018, 2020 |
-//! | [`PassiveAggressiveLearner`] | `passive_aggressive.rs` | the smallest step that prefers the correction | Crammer et al. 2006 |
+//! | [`PassiveAggressiveLearner`] | `passive_aggressive.rs` | the smallest step that prefers the correction (PA), capped (PA-I) or shrunk (PA-II) | Crammer et al. 2006 |
 //!
-//! Each takes one positive rate `beta`, tuned by the experiment sweeps on a log grid, except
-//! `passive-aggressive`, whose step the correction sets (beta = 1, untuned:
+//! Each takes one positive rate `beta`, tuned by the experiment sweeps on a log grid (for PA-I
+//! and PA-II it is the aggressiveness C), except `passive-aggressive`, whose step the
+//! correction sets (beta = 1, untuned:
 //! [`LearnerSpec::tunes_rate`]); what it means for each learner is in its own documentation
 //! and in `docs/LEARNERS.md`.
 //!
@@ -24,8 +25,9 @@
 //! # What the caller passes
 //! [`Observation::new`]`(phi(xi), phi(xibar))` is all that `gradient` and `kalman` need.
 //! `confidence` also needs [`Observation::with_deformation`] and [`Observation::with_scales`]
-//! (or scales given at construction); `one-feature` reads the scales when given (all 1
-//! otherwise). `passive-aggressive` needs [`Observation::with_efficiency_change`]. A learner
+//! (or scales given at construction); `one-feature` reads [`Observation::with_ranges`] (or
+//! ranges given at construction, all 1 otherwise). The passive-aggressive learners need
+//! [`Observation::with_efficiency_change`]. A learner
 //! that needs a field that was not given refuses the observation with
 //! [`Error::MissingObservation`] and changes nothing.
 
@@ -45,7 +47,7 @@ pub use confidence::ConfidenceLearner;
 pub use gradient::{GradientLearner, UpdateRule};
 pub use kalman::KalmanLearner;
 pub use one_feature::OneFeatureLearner;
-pub use passive_aggressive::PassiveAggressiveLearner;
+pub use passive_aggressive::{Aggressiveness, PassiveAggressiveLearner};
 
 use crate::error::{Error, Result, check_finite};
 
@@ -77,9 +79,12 @@ pub struct Observation<'a> {
     /// the dual norm of its gradient at xi, s_k^2 = sum_j g_kj^T A^{-1} g_kj with g_kj the
     /// gradient of phi_k with respect to joint j's column of xi. Required by `confidence`
     /// (unless given at construction), where they must be in units that make sum_k (d_k /
-    /// s_k)^2 comparable with `deformation`; read by `one-feature` (all 1 when not given), where
-    /// any per-feature range works.
+    /// s_k)^2 comparable with `deformation`.
     pub scales: Option<&'a [f64]>,
+    /// Per-feature ranges r_k > 0: the size of feature k's range over the workspace, fixed
+    /// for a task (never a derivative at the plan, which can vanish). Read by `one-feature`,
+    /// which compares |d_k| / r_k (all 1 when neither given here nor at construction).
+    pub ranges: Option<&'a [f64]>,
     /// lambda (E(xibar) - E(xi)): the change of the cost that is not learned (efficiency).
     /// Required by `passive-aggressive`.
     pub efficiency_change: Option<f64>,
@@ -93,8 +98,15 @@ impl<'a> Observation<'a> {
             corrected,
             deformation: None,
             scales: None,
+            ranges: None,
             efficiency_change: None,
         }
+    }
+
+    /// Adds per-feature ranges (see [`Observation::ranges`]).
+    pub fn with_ranges(mut self, ranges: &'a [f64]) -> Self {
+        self.ranges = Some(ranges);
+        self
     }
 
     /// Adds lambda (E(xibar) - E(xi)) (see [`Observation::efficiency_change`]).
@@ -147,15 +159,20 @@ impl<'a> Observation<'a> {
                 "observation efficiency change lambda (E(xibar) - E(xi))".into()
             })?;
         }
-        if let Some(scales) = self.scales {
-            if scales.len() != features {
-                return Err(Error::FeatureCount {
-                    what: "observation scales",
-                    len: scales.len(),
-                    expected: features,
-                });
+        for (values, what, each) in [
+            (self.scales, "observation scales", "observation scale"),
+            (self.ranges, "observation ranges", "observation range"),
+        ] {
+            if let Some(values) = values {
+                if values.len() != features {
+                    return Err(Error::FeatureCount {
+                        what,
+                        len: values.len(),
+                        expected: features,
+                    });
+                }
+                check_scales(values, each)?;
             }
-            check_scales(scales, "observation scale")?;
         }
         Ok(())
     }
@@ -222,6 +239,17 @@ pub struct Update {
     pub confidence: Option<f64>,
     /// The single feature updated (one-feature learner), else None.
     pub feature: Option<usize>,
+    /// Each feature's score |d_k| / r_k, whose argmax is the feature updated (one-feature
+    /// learner), else None.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scores: Option<Vec<f64>>,
+    /// The correction's loss l = w . d + e under the weights before it (passive-aggressive
+    /// learners), else None. Negative when the plan was not the optimum of its own cost.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loss: Option<f64>,
+    /// The step size tau of w <- w - tau d (passive-aggressive learners), else None.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step_size: Option<f64>,
 }
 
 impl Update {
@@ -231,6 +259,9 @@ impl Update {
             change,
             confidence: None,
             feature: None,
+            scores: None,
+            loss: None,
+            step_size: None,
         }
     }
 }
@@ -258,6 +289,12 @@ pub trait Learner: Send + Sync {
         false
     }
 
+    /// Whether this learner reads [`Observation::ranges`] (one-feature), which the caller
+    /// takes from the task (`Task::feature_ranges`).
+    fn wants_ranges(&self) -> bool {
+        false
+    }
+
     /// Whether this learner reads [`Observation::efficiency_change`] (passive-aggressive).
     fn wants_efficiency(&self) -> bool {
         false
@@ -277,6 +314,8 @@ pub trait Learner: Send + Sync {
 /// | `one-feature` | [`LearnerSpec::OneFeature`] |
 /// | `confidence`, `confidence:THRESHOLD` | [`LearnerSpec::Confidence`] (threshold 1 by default) |
 /// | `passive-aggressive` | [`LearnerSpec::PassiveAggressive`] |
+/// | `passive-aggressive-i` | [`LearnerSpec::PassiveAggressiveI`] |
+/// | `passive-aggressive-ii` | [`LearnerSpec::PassiveAggressiveII`] |
 ///
 /// # Examples
 /// ```
@@ -313,6 +352,10 @@ pub enum LearnerSpec {
     /// The step is the smallest that makes the correction preferred,
     /// [`PassiveAggressiveLearner`]; its rate is not tuned.
     PassiveAggressive,
+    /// PA-I: the passive-aggressive step capped at the aggressiveness C = beta (tuned).
+    PassiveAggressiveI,
+    /// PA-II: the passive-aggressive step shrunk by 1 / (2 C), C = beta (tuned).
+    PassiveAggressiveII,
 }
 
 /// The default drift of `kalman`.
@@ -321,12 +364,14 @@ const DEFAULT_DRIFT: f64 = 0.0;
 const DEFAULT_THRESHOLD: f64 = 1.0;
 
 /// The learner names, for errors and suggestions.
-const NAMES: [&str; 5] = [
+const NAMES: [&str; 7] = [
     "gradient",
     "kalman",
     "one-feature",
     "confidence",
     "passive-aggressive",
+    "passive-aggressive-i",
+    "passive-aggressive-ii",
 ];
 
 impl LearnerSpec {
@@ -352,7 +397,34 @@ impl LearnerSpec {
             LearnerSpec::OneFeature,
             LearnerSpec::confidence(),
             LearnerSpec::PassiveAggressive,
+            LearnerSpec::PassiveAggressiveI,
+            LearnerSpec::PassiveAggressiveII,
         ]
+    }
+
+    /// One line on what the learner does, for `--help` and the README.
+    pub fn summary(&self) -> &'static str {
+        match self {
+            LearnerSpec::Gradient => "w <- w - beta d, the paper's step (Zhang and Dragan 2019)",
+            LearnerSpec::Kalman { .. } => {
+                "a Gaussian belief over w, updated by a Kalman filter (Losey and O'Malley 2018)"
+            }
+            LearnerSpec::OneFeature => {
+                "only the feature the correction changed most for its range moves (Bajcsy et al. 2018)"
+            }
+            LearnerSpec::Confidence { .. } => {
+                "the step scaled by how well the features explain the correction (Bobu et al. 2018)"
+            }
+            LearnerSpec::PassiveAggressive => {
+                "PA: the smallest step after which the correction is preferred; untuned (Crammer et al. 2006)"
+            }
+            LearnerSpec::PassiveAggressiveI => {
+                "PA-I: the PA step capped at the aggressiveness C = beta, for a noisy person"
+            }
+            LearnerSpec::PassiveAggressiveII => {
+                "PA-II: the PA step shrunk smoothly by 1 / (2C), C = beta, for a noisy person"
+            }
+        }
     }
 
     /// Whether the experiment sweeps tune this learner's rate beta (every learner but
@@ -378,6 +450,8 @@ impl LearnerSpec {
             }
             LearnerSpec::Confidence { threshold } => format!("confidence:{threshold}"),
             LearnerSpec::PassiveAggressive => "passive-aggressive".into(),
+            LearnerSpec::PassiveAggressiveI => "passive-aggressive-i".into(),
+            LearnerSpec::PassiveAggressiveII => "passive-aggressive-ii".into(),
         }
     }
 
@@ -428,6 +502,22 @@ impl LearnerSpec {
             LearnerSpec::PassiveAggressive => {
                 Box::new(PassiveAggressiveLearner::new(features, beta)?.with_initial(initial)?)
             }
+            LearnerSpec::PassiveAggressiveI => Box::new(
+                PassiveAggressiveLearner::with_aggressiveness(
+                    features,
+                    beta,
+                    Aggressiveness::Capped,
+                )?
+                .with_initial(initial)?,
+            ),
+            LearnerSpec::PassiveAggressiveII => Box::new(
+                PassiveAggressiveLearner::with_aggressiveness(
+                    features,
+                    beta,
+                    Aggressiveness::Smoothed,
+                )?
+                .with_initial(initial)?,
+            ),
         })
     }
 }
@@ -437,7 +527,9 @@ impl PartialEq for LearnerSpec {
         match (self, other) {
             (LearnerSpec::Gradient, LearnerSpec::Gradient)
             | (LearnerSpec::OneFeature, LearnerSpec::OneFeature)
-            | (LearnerSpec::PassiveAggressive, LearnerSpec::PassiveAggressive) => true,
+            | (LearnerSpec::PassiveAggressive, LearnerSpec::PassiveAggressive)
+            | (LearnerSpec::PassiveAggressiveI, LearnerSpec::PassiveAggressiveI)
+            | (LearnerSpec::PassiveAggressiveII, LearnerSpec::PassiveAggressiveII) => true,
             (LearnerSpec::Kalman { drift: a }, LearnerSpec::Kalman { drift: b })
             | (
                 LearnerSpec::Confidence { threshold: a },
@@ -458,7 +550,11 @@ impl Hash for LearnerSpec {
             LearnerSpec::Kalman { drift: p } | LearnerSpec::Confidence { threshold: p } => {
                 p.to_bits().hash(state)
             }
-            LearnerSpec::Gradient | LearnerSpec::OneFeature | LearnerSpec::PassiveAggressive => {}
+            LearnerSpec::Gradient
+            | LearnerSpec::OneFeature
+            | LearnerSpec::PassiveAggressive
+            | LearnerSpec::PassiveAggressiveI
+            | LearnerSpec::PassiveAggressiveII => {}
         }
     }
 }
@@ -472,7 +568,7 @@ impl fmt::Display for LearnerSpec {
 impl FromStr for LearnerSpec {
     type Err = Error;
     /// Parses `gradient`, `kalman[:DRIFT]`, `one-feature`, `confidence[:THRESHOLD]`,
-    /// `passive-aggressive`.
+    /// `passive-aggressive`, `passive-aggressive-i`, `passive-aggressive-ii`.
     fn from_str(s: &str) -> Result<Self> {
         let text = s.trim();
         let (name, param) = match text.split_once(':') {
@@ -504,6 +600,8 @@ impl FromStr for LearnerSpec {
             "gradient" => no_param(LearnerSpec::Gradient)?,
             "one-feature" => no_param(LearnerSpec::OneFeature)?,
             "passive-aggressive" => no_param(LearnerSpec::PassiveAggressive)?,
+            "passive-aggressive-i" => no_param(LearnerSpec::PassiveAggressiveI)?,
+            "passive-aggressive-ii" => no_param(LearnerSpec::PassiveAggressiveII)?,
             "kalman" => LearnerSpec::Kalman {
                 drift: number("drift", "a number >= 0, e.g. kalman:0.01")?.unwrap_or(DEFAULT_DRIFT),
             },

@@ -3,18 +3,15 @@
 //! its sources.
 //!
 //! # The inference
-//! The person is modelled as meaning to change one feature i: their deformation is the
-//! cheapest one along feature i's gradient, plus isotropic noise in trajectory space. Under the
-//! linearisation phi(xi + u) ~ phi(xi) + J u, the feature change such a correction causes is
-//! d = delta J J^T e_i + noise of covariance sigma^2 J J^T, and the likelihood of the observed d,
-//! maximised over the unknown amount delta, is
-//!
-//! ```text
-//! P(d | i) ~ exp(-(d^T (J J^T)^{-1} d - d_i^2 / s_i^2) / (2 sigma^2)),   s_i = ||grad phi_i||,
-//! ```
-//!
-//! so the most likely feature is i* = argmax_i |d_i| / s_i: the coupling between features drops
-//! out, and only the scales s_i (the dual norm of each feature's gradient at xi) are needed.
+//! The person is taken to mean to change one feature i, and the most likely one is the feature
+//! whose change is largest for its kind: i* = argmax_i |d_i| / r_i, with r_i a range fixed per
+//! feature (how far the feature can go over the workspace), the normalisation of the authors'
+//! code (a fixed range per feature). The range is a property of the feature and the scene,
+//! never of the plan: a normalisation by the feature's gradient at the plan (its dual norm, which
+//! a linearised likelihood suggests) divides by almost zero where a feature is almost flat
+//! along the plan, and that feature then wins whatever the person did (measured on
+//! study-conflict: the cup's gradient norm 8.6e-7 against the table's 0.93, so the cup was
+//! chosen for a correction that changed the table four times more).
 //! The weight of that feature takes the paper's step, w_i <- w_i - beta d_i.
 //!
 //! # What beta means
@@ -25,25 +22,26 @@ use crate::error::{Error, Result};
 
 /// Infers the one feature a correction is about and updates only its weight.
 ///
-/// The scales come from [`Observation::with_scales`] when given, else from
-/// [`OneFeatureLearner::with_scales`], else all 1.
+/// The ranges come from [`Observation::with_ranges`] when given, else from
+/// [`OneFeatureLearner::with_ranges`], else all 1.
 ///
 /// # Examples
 /// ```
 /// use amend_core::{Learner, Observation, OneFeatureLearner};
 /// let mut learner = OneFeatureLearner::new(2, 1.0).unwrap();
-/// // Feature 1 changes less, but it is ten times harder to change per unit deformation.
+/// // Feature 1 changes less, but its range is ten times smaller.
 /// let update = learner
-///     .observe(&Observation::new(&[0.0, 0.0], &[0.5, 0.1]).with_scales(&[1.0, 0.1]))
+///     .observe(&Observation::new(&[0.0, 0.0], &[0.5, 0.1]).with_ranges(&[1.0, 0.1]))
 ///     .unwrap();
 /// assert_eq!(update.feature, Some(1));
+/// assert_eq!(update.scores, Some(vec![0.5, 1.0]));
 /// assert_eq!(learner.weights(), &[0.0, -0.1]);
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct OneFeatureLearner {
     weights: Vec<f64>,
     beta: f64,
-    scales: Vec<f64>,
+    ranges: Vec<f64>,
 }
 
 impl OneFeatureLearner {
@@ -53,7 +51,7 @@ impl OneFeatureLearner {
         Ok(Self {
             weights: vec![0.0; features],
             beta,
-            scales: vec![1.0; features],
+            ranges: vec![1.0; features],
         })
     }
 
@@ -64,18 +62,23 @@ impl OneFeatureLearner {
         Ok(self)
     }
 
-    /// Default scales s_k > 0, used when an observation brings none.
-    pub fn with_scales(mut self, scales: &[f64]) -> Result<Self> {
-        if scales.len() != self.weights.len() {
+    /// Default ranges r_k > 0, used when an observation brings none.
+    pub fn with_ranges(mut self, ranges: &[f64]) -> Result<Self> {
+        if ranges.len() != self.weights.len() {
             return Err(Error::FeatureCount {
-                what: "scales",
-                len: scales.len(),
+                what: "ranges",
+                len: ranges.len(),
                 expected: self.weights.len(),
             });
         }
-        check_scales(scales, "scale")?;
-        self.scales = scales.to_vec();
+        check_scales(ranges, "range")?;
+        self.ranges = ranges.to_vec();
         Ok(self)
+    }
+
+    /// The ranges used when an observation brings none.
+    pub fn ranges(&self) -> &[f64] {
+        &self.ranges
     }
 
     /// The step size beta.
@@ -83,12 +86,20 @@ impl OneFeatureLearner {
         self.beta
     }
 
+    /// Each feature's score |d_k| / r_k for the feature change `difference`.
+    pub fn scores(difference: &[f64], ranges: &[f64]) -> Vec<f64> {
+        difference
+            .iter()
+            .zip(ranges)
+            .map(|(d, r)| (d / r).abs())
+            .collect()
+    }
+
     /// The most likely intended feature for the feature change `difference`: the first
-    /// argmax of |d_k| / s_k, or None when no feature changed.
-    pub fn infer(difference: &[f64], scales: &[f64]) -> Option<usize> {
+    /// argmax of |d_k| / r_k, or None when no feature changed.
+    pub fn infer(difference: &[f64], ranges: &[f64]) -> Option<usize> {
         let mut best: Option<(usize, f64)> = None;
-        for (k, (d, s)) in difference.iter().zip(scales).enumerate() {
-            let score = (d / s).abs();
+        for (k, score) in Self::scores(difference, ranges).into_iter().enumerate() {
             if score > 0.0 && best.is_none_or(|(_, b)| score > b) {
                 best = Some((k, score));
             }
@@ -102,7 +113,7 @@ impl Learner for OneFeatureLearner {
         Box::new(self.clone())
     }
 
-    fn wants_geometry(&self) -> bool {
+    fn wants_ranges(&self) -> bool {
         true
     }
 
@@ -117,9 +128,9 @@ impl Learner for OneFeatureLearner {
     fn observe(&mut self, observation: &Observation<'_>) -> Result<Update> {
         observation.check(self.weights.len())?;
         let difference = observation.difference();
-        let scales = observation.scales.unwrap_or(&self.scales);
+        let ranges = observation.ranges.unwrap_or(&self.ranges);
         let mut change = vec![0.0; self.weights.len()];
-        let feature = Self::infer(&difference, scales);
+        let feature = Self::infer(&difference, ranges);
         if let Some(i) = feature {
             let before = self.weights[i];
             self.weights[i] -= self.beta * difference[i];
@@ -127,6 +138,7 @@ impl Learner for OneFeatureLearner {
         }
         let mut update = Update::new(change);
         update.feature = feature;
+        update.scores = Some(Self::scores(&difference, ranges));
         Ok(update)
     }
 }

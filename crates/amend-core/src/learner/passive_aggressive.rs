@@ -1,31 +1,47 @@
-//! A learning rate set by the correction itself: the passive-aggressive update (Crammer et al.
-//! 2006), the smallest change of w under which the person's trajectory is no more costly than
-//! the robot's.
+//! A learning rate set by the correction itself: the passive-aggressive updates (Crammer,
+//! Dekel, Keshet, Shalev-Shwartz and Singer, "Online passive-aggressive algorithms", JMLR 2006),
+//! the smallest change of w under which the person's trajectory is no more costly than the
+//! robot's, and its two relaxations for a noisy person.
 //!
-//! The robot planned xi as the minimum of C_w(xi) = w . phi(xi) + lambda E(xi), so under its
-//! current weights the corrected xibar costs at least as much: the loss
+//! The robot planned xi to minimise C_w(xi) = w . phi(xi) + lambda E(xi). The loss of the
+//! correction is how much more the person's xibar costs under the current weights:
 //!
 //! ```text
 //! l = C_w(xibar) - C_w(xi) = w . d + e,     d = phi(xibar) - phi(xi),  e = lambda (E(xibar) - E(xi))
 //! ```
 //!
-//! is >= 0. The update is the projection of w onto the half-space where the correction is
-//! preferred, argmin ||w' - w||^2 s.t. w' . d + e <= 0:
+//! It is >= 0 when xi is the optimum of C_w, but the planner finds a local optimum in a finite
+//! number of iterations, so a correction can cost less than the plan (l < 0); the correction
+//! is then already preferred and nothing changes. Otherwise w <- w - tau d, with
 //!
 //! ```text
-//! w <- w - beta * (max(l, 0) / ||d||^2) d
+//! PA      tau = beta l / ||d||^2                (beta = 1: the projection onto w' . d + e <= 0)
+//! PA-I    tau = min(C, l / ||d||^2)             C = beta
+//! PA-II   tau = l / (||d||^2 + 1 / (2 C))       C = beta
 //! ```
 //!
-//! with beta = 1 the plain rule. It points the same way as the paper's gradient step; only the
-//! size differs, and it is set by the evidence (how much the correction costs under the
-//! current weights, against how much the features can say about it) rather than tuned: the
-//! same correction in a scene whose features are ten times larger gets a step ten times
-//! smaller. It needs e, the change of the cost that is not learned, from the caller.
+//! PA moves w all the way onto the half-space where the correction is preferred, however
+//! noisy the correction: the step is unbounded as ||d|| -> 0. PA-I caps the step at the
+//! aggressiveness C; PA-II shrinks it smoothly (a squared slack). For those two, the rate beta
+//! is C, so the sweeps tune C on the grid on which they tune the paper's beta; PA itself runs
+//! untuned at beta = 1. It needs e, the change of the cost that is not learned, from the caller.
 
 use super::{Learner, Observation, Update, check_beta, check_vector};
 use crate::error::{Error, Result};
 
-/// The passive-aggressive learner: w moves just far enough that xibar is preferred.
+/// Which passive-aggressive update (Crammer et al. 2006).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Aggressiveness {
+    /// PA: tau = beta l / ||d||^2, unbounded.
+    Unbounded,
+    /// PA-I: tau = min(C, l / ||d||^2), C = beta.
+    Capped,
+    /// PA-II: tau = l / (||d||^2 + 1 / (2 C)), C = beta.
+    Smoothed,
+}
+
+/// The passive-aggressive learner: w moves just far enough that xibar is preferred (PA), or
+/// at most C far (PA-I), or a shrunk step (PA-II).
 ///
 /// # Examples
 /// ```
@@ -41,16 +57,58 @@ use crate::error::{Error, Result};
 pub struct PassiveAggressiveLearner {
     weights: Vec<f64>,
     beta: f64,
+    aggressiveness: Aggressiveness,
 }
 
 impl PassiveAggressiveLearner {
-    /// Over `features` features from w_0 = 0; `beta` > 0 scales the step (1: the plain rule).
+    /// PA over `features` features from w_0 = 0; `beta` > 0 scales the step (1: the plain
+    /// rule).
     pub fn new(features: usize, beta: f64) -> Result<Self> {
+        Self::with_aggressiveness(features, beta, Aggressiveness::Unbounded)
+    }
+
+    /// PA, PA-I or PA-II over `features` features from w_0 = 0; `beta` > 0 is PA's multiplier
+    /// and PA-I's and PA-II's aggressiveness C.
+    ///
+    /// ```
+    /// use amend_core::{Aggressiveness, Learner, Observation, PassiveAggressiveLearner};
+    /// // l = 1 and ||d||^2 = 0.25: PA would step tau = 4.
+    /// let o = Observation::new(&[0.5], &[0.0]).with_efficiency_change(1.0);
+    /// let mut capped =
+    ///     PassiveAggressiveLearner::with_aggressiveness(1, 1.0, Aggressiveness::Capped).unwrap();
+    /// assert_eq!(capped.observe(&o).unwrap().step_size, Some(1.0)); // C = 1
+    /// let mut smoothed =
+    ///     PassiveAggressiveLearner::with_aggressiveness(1, 1.0, Aggressiveness::Smoothed).unwrap();
+    /// assert_eq!(smoothed.observe(&o).unwrap().step_size, Some(1.0 / (0.25 + 0.5)));
+    /// ```
+    pub fn with_aggressiveness(
+        features: usize,
+        beta: f64,
+        aggressiveness: Aggressiveness,
+    ) -> Result<Self> {
         check_beta(beta)?;
         Ok(Self {
             weights: vec![0.0; features],
             beta,
+            aggressiveness,
         })
+    }
+
+    /// Which update this is.
+    pub fn aggressiveness(&self) -> Aggressiveness {
+        self.aggressiveness
+    }
+
+    /// The step size tau for loss `loss` and ||d||^2 = `squared` (0 unless both are > 0).
+    pub fn step_size(&self, loss: f64, squared: f64) -> f64 {
+        if !(loss > 0.0 && squared > 0.0) {
+            return 0.0;
+        }
+        match self.aggressiveness {
+            Aggressiveness::Unbounded => self.beta * loss / squared,
+            Aggressiveness::Capped => (loss / squared).min(self.beta),
+            Aggressiveness::Smoothed => loss / (squared + 0.5 / self.beta),
+        }
     }
 
     /// Starts from `weights` instead of 0.
@@ -75,18 +133,18 @@ impl Learner for PassiveAggressiveLearner {
         let efficiency = observation
             .efficiency_change
             .ok_or(Error::MissingObservation {
-                learner: "passive-aggressive",
+                learner: match self.aggressiveness {
+                    Aggressiveness::Unbounded => "passive-aggressive",
+                    Aggressiveness::Capped => "passive-aggressive-i",
+                    Aggressiveness::Smoothed => "passive-aggressive-ii",
+                },
                 field: "efficiency_change",
                 how: "lambda (E(xibar) - E(xi)), the change of the cost that is not learned (Task::efficiency_cost)",
             })?;
         let d = observation.difference();
         let squared: f64 = d.iter().map(|v| v * v).sum();
         let loss: f64 = self.weights.iter().zip(&d).map(|(w, v)| w * v).sum::<f64>() + efficiency;
-        let tau = if loss > 0.0 && squared > 0.0 {
-            self.beta * loss / squared
-        } else {
-            0.0
-        };
+        let tau = self.step_size(loss, squared);
         let change: Vec<f64> = d.iter().map(|v| -tau * v).collect();
         let next: Vec<f64> = self
             .weights
@@ -96,7 +154,10 @@ impl Learner for PassiveAggressiveLearner {
             .collect();
         check_vector("updated weights", &next, self.weights.len())?;
         self.weights = next;
-        Ok(Update::new(change))
+        let mut update = Update::new(change);
+        update.loss = Some(loss);
+        update.step_size = Some(tau);
+        Ok(update)
     }
 
     fn wants_efficiency(&self) -> bool {

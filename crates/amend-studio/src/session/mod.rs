@@ -216,6 +216,7 @@ impl SessionLearner {
                 phi_corrected: o.phi_corrected.clone(),
                 geometry,
                 efficiency_change,
+                ranges: amend_learn::ranges_for(current.learner.as_ref(), world.task()),
             };
             amend_learn::learn(current.learner.as_mut(), &observed)?;
             if current.learner.weights() != o.weights_after.as_slice() {

@@ -74,7 +74,9 @@ pub fn run(args: Args) -> Result<()> {
         "history",
         &args.norm.norm,
     )?;
-    let trajectory = interpreter.interpret(&request.trajectory, &request.corrections, goal)?;
+    let trajectory = interpreter
+        .interpret(&request.trajectory, &request.corrections, goal)
+        .map_err(super::free_goal_hint)?;
     let belief = interpreter.belief().map(BeliefState::of);
     super::print_all(&serde_json::to_string(&Response { trajectory, belief })?)
 }

@@ -45,3 +45,14 @@ pub fn print_all(text: &str) -> anyhow::Result<()> {
         other => Ok(other?),
     }
 }
+
+/// Adds the hint of the commands that can leave the goal free (`--free-goal`) to a refused
+/// correction of the goal; the message of the library, used by every command, names no flag.
+pub fn free_goal_hint(error: amend_core::Error) -> anyhow::Error {
+    match error {
+        amend_core::Error::CorrectionAtGoal { .. } => {
+            anyhow::anyhow!("{error}, or leave the goal free (--free-goal)")
+        }
+        other => other.into(),
+    }
+}

@@ -62,7 +62,8 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         Goal::Fixed
     };
-    let weights = propagation(&norm, args.waypoints, args.at, goal)?;
+    let weights =
+        propagation(&norm, args.waypoints, args.at, goal).map_err(super::free_goal_hint)?;
     let format = if args.json { Format::Json } else { args.format };
     let text = match format {
         Format::Json => serde_json::to_string(&Profile {

@@ -16,21 +16,26 @@ use super::norm_arg::NormArgs;
 /// One learning step: extrapolate a correction, learn from it, replan (JSON on stdin).
 ///
 /// Reads `{"corrections": [{"index": t, "q": [...]}], "plan": {"waypoints": ...},
-/// "history": [...]}` and prints the extrapolated trajectory, phi(xi), phi(xibar), the weights
-/// before and after, what the learner reported (its confidence, the feature it moved, its
-/// covariance), the new plan, and the history to pass to the next step.
+/// "history": [...]}` and prints one key per thing: "planned" (xi, the plan corrected),
+/// "corrected" (xibar, the extrapolated trajectory), "phi" and "phi_corrected", the weights
+/// before and after, what the learner reported in "update" (its change; one-feature's "scores"
+/// |d_k| / r_k and the "feature" chosen, with the "ranges" r_k used; the passive-aggressive
+/// "loss" and "step_size"; confidence's "confidence"), "covariance_before" and "covariance"
+/// (kalman), the new "plan", and the "history" to pass to the next step.
 ///
 /// - `plan` (optional): the trajectory that was corrected; without it, the plan of the current
 ///   weights from the straight line (the robot's first plan when there is no history).
 /// - `history` (optional): every earlier observation as this command printed it. The learner is
 ///   rebuilt from w_0 = 0 by replaying them, so a learner with a belief (kalman) keeps it from
 ///   one call to the next; `weights` may be given instead, to start from them with no history.
-/// - `corrected` (optional, --norm adaptive only): every earlier correction with the plan it
+/// - `earlier` (optional, --norm adaptive only): every earlier correction with the plan it
 ///   corrected, as this command printed it (`[{"trajectory": ..., "corrections": [...]}]`):
 ///   the belief over the candidate norms is rebuilt from them (docs/ADAPTIVE.md), and the
-///   answer carries it ("belief") and the list for the next call.
+///   answer carries it ("belief") and the list for the next call ("earlier").
 ///
 /// The learned features are the scene's [preferences] (or --features); the arm is the JACO2.
+/// A correction, or an extrapolated waypoint, outside the arm's joint limits is refused and
+/// nothing is learned.
 ///
 /// Example (one step, then the next with the printed history and plan):
 ///   echo '{"corrections":[{"index":10,"q":[...]}]}' \
@@ -46,11 +51,28 @@ pub struct Args {
     #[command(flatten)]
     norm: NormArgs,
 
-    /// The learner: gradient (the paper's), kalman, one-feature or confidence.
-    #[arg(long, value_name = "NAME", default_value = "gradient")]
+    /// The learner (docs/LEARNERS.md):
+    ///   gradient              w <- w - beta d, the paper's step (Zhang and Dragan 2019)
+    ///   kalman[:DRIFT]        a Gaussian belief over w, updated by a Kalman filter (Losey and
+    ///                         O'Malley 2018); DRIFT: process noise per correction (0)
+    ///   one-feature           only the feature the correction changed most for its range
+    ///                         moves (Bajcsy et al. 2018)
+    ///   confidence[:TAU]      the step scaled by how well the features explain the correction
+    ///                         (Bobu et al. 2018); TAU: the threshold (1)
+    ///   passive-aggressive    PA: the smallest step after which the correction is preferred;
+    ///                         beta multiplies it, 1 is the plain rule (Crammer et al. 2006)
+    ///   passive-aggressive-i  PA-I: the PA step capped at the aggressiveness C = beta
+    ///   passive-aggressive-ii PA-II: the PA step shrunk by 1 / (2C), C = beta
+    #[arg(
+        long,
+        value_name = "NAME",
+        default_value = "gradient",
+        verbatim_doc_comment
+    )]
     learner: String,
 
-    /// The learner's rate beta (docs/LEARNERS.md says what it means for each learner).
+    /// The learner's rate beta: the step size of gradient and one-feature, PA's multiplier,
+    /// PA-I's and PA-II's aggressiveness C (docs/LEARNERS.md says what it means for each).
     #[arg(long, value_name = "BETA", default_value_t = 100.0)]
     beta: f64,
 
@@ -76,7 +98,7 @@ struct Request {
     history: Vec<Observed>,
     /// Earlier corrections with their plans, oldest first, for an adaptive interpretation.
     #[serde(default)]
-    corrected: Vec<Earlier>,
+    earlier: Vec<Earlier>,
 }
 
 #[derive(Serialize)]
@@ -90,7 +112,7 @@ struct Response<'a> {
     history: Vec<Observed>,
     /// Under an adaptive norm, the corrections so far with their plans, for the next call.
     #[serde(skip_serializing_if = "Option::is_none")]
-    corrected: Option<Vec<Earlier>>,
+    earlier: Option<Vec<Earlier>>,
 }
 
 /// Runs the command.
@@ -148,12 +170,20 @@ pub fn run(args: Args) -> Result<()> {
         Some(plan) => plan,
         None => task.plan(learner.weights(), None).trajectory,
     };
+    for (k, c) in request.corrections.iter().enumerate() {
+        robot.check_configuration(&c.q).with_context(|| {
+            format!(
+                "corrections[{k}] (waypoint {}): nothing was learned",
+                c.index
+            )
+        })?;
+    }
     let mut interpreter = interpretation.start(&[])?;
     replay(
         &mut interpreter,
-        &request.corrected,
+        &request.earlier,
         Goal::Fixed,
-        "corrected",
+        "earlier",
         &args.norm.norm,
     )?;
     let outcome = step_interpreted(
@@ -163,15 +193,24 @@ pub fn run(args: Args) -> Result<()> {
         &mut interpreter,
         learner.as_mut(),
     )?;
+    // The learner here lives for this call only, so refusing after the step loses nothing.
+    for (t, q) in outcome.corrected.waypoints().enumerate() {
+        robot.check_configuration(q).with_context(|| {
+            format!(
+                "the extrapolated trajectory xibar leaves the joint limits at waypoint {t} \
+                 (a wider norm spreads the correction further): nothing was learned"
+            )
+        })?;
+    }
     let mut history = request.history;
     history.push(outcome.observed());
-    let corrected = interpretation.is_adaptive().then(|| {
-        let mut corrected = request.corrected;
-        corrected.push(Earlier {
+    let earlier = interpretation.is_adaptive().then(|| {
+        let mut earlier = request.earlier;
+        earlier.push(Earlier {
             trajectory: plan.clone(),
             corrections: request.corrections.clone(),
         });
-        corrected
+        earlier
     });
     let response = Response {
         features: task.feature_names(),
@@ -180,7 +219,7 @@ pub fn run(args: Args) -> Result<()> {
         norm: interpretation.label(),
         step: &outcome,
         history,
-        corrected,
+        earlier,
     };
     super::print_all(&serde_json::to_string(&response)?)
 }
