@@ -8,6 +8,7 @@ computation is the Rust workspace's (crates/amend-core, -robot, -plan, -learn, -
 from amend._amend import (
     DEFAULT_RESTARTS,
     AmendError,
+    Interpreter,
     Learner,
     Norm,
     Plan,
@@ -28,6 +29,7 @@ from amend import learners
 __all__ = [
     "DEFAULT_RESTARTS",
     "AmendError",
+    "Interpreter",
     "Learner",
     "Norm",
     "Plan",

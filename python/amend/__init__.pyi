@@ -101,12 +101,45 @@ class Norm:
     def name(self) -> str:
         """The stable name: euclidean, velocity, rbf:3, custom-a, ..."""
 
+class Interpreter:
+    """How one person's corrections are read: ``Interpreter("adaptive")`` (a belief over the
+    default candidate norms, docs/ADAPTIVE.md), ``"adaptive:euclidean,rbf:3"``, or a fixed
+    norm's name. Each :meth:`interpret` (and each :func:`step` given this object) takes the
+    corrections as evidence before extrapolating them, so the belief carries over.
+
+    >>> reader = amend.Interpreter("adaptive:euclidean,rbf:3")
+    >>> xibar = reader.interpret(np.zeros((21, 1)), {10: [0.5]})
+    >>> reader.belief["candidates"]
+    ['euclidean', 'rbf:3']
+    """
+
+    def __init__(self, name: str) -> None: ...
+    @property
+    def name(self) -> str:
+        """The name it was made from."""
+    @property
+    def adaptive(self) -> bool:
+        """Whether it learns the norm."""
+    @property
+    def norm(self) -> Norm:
+        """The fixed norm, or the belief's mode: the norm a learner's geometry is measured in."""
+    @property
+    def belief(self) -> Optional[Dict[str, object]]:
+        """{"candidates": [names], "probabilities": array, "mode": name}, or None (fixed)."""
+    def interpret(self, xi: ArrayLike, corrections: Corrections, free_goal: bool = False) -> Array:
+        """The intended trajectory after taking ``corrections`` as evidence (n, D); a refused
+        correction changes nothing."""
+    def copy(self) -> Interpreter:
+        """An independent copy with the same belief."""
+
 def extrapolate(
     xi: ArrayLike, corrections: Corrections, norm: Optional[NormLike] = None, free_goal: bool = False
 ) -> Array:
     """The trajectory the person intended: xi (n, D) with each corrected waypoint moved to its
-    q and the change spread under ``norm`` (default: velocity). The start stays; the goal too
-    unless ``free_goal``. Returns an (n, D) array. Releases the GIL for large inputs.
+    q and the change spread under ``norm`` (default: velocity; ``"adaptive"`` reads them with a
+    belief from the prior, for this call alone; :class:`Interpreter` keeps one). The start
+    stays; the goal too unless ``free_goal``. Returns an (n, D) array. Releases the GIL for
+    large inputs.
 
     >>> amend.extrapolate(np.zeros((5, 1)), {2: [1.0]}, "velocity")[:, 0]
     array([0. , 0.5, 1. , 0.5, 0. ])
@@ -353,7 +386,10 @@ class Step:
     features: List[str]
     """The learned features' names."""
     norm: str
-    """The norm's name."""
+    """The norm's name (or the interpretation's, e.g. ``adaptive``)."""
+    belief: Optional[Dict[str, object]]
+    """The adaptive belief after this correction, as :attr:`Interpreter.belief`; None for a
+    fixed norm."""
     @property
     def observed(self) -> Observed:
         """What the learner observed, for :meth:`Learner.replay`: a new dict each time, with
@@ -364,14 +400,15 @@ def step(
     task: Union[Task, Scene],
     plan: Union[Plan, ArrayLike, None],
     corrections: Corrections,
-    norm: NormLike,
+    norm: Union[NormLike, Interpreter],
     learner: Learner,
 ) -> Step:
     """One iteration of the paper's loop (amend_learn::step, as ``amend step``): the
     corrections of ``plan`` (None: the plan of the learner's weights) are extrapolated under
     ``norm``; ``learner`` observes phi(xi) and phi(xibar) and is updated in place; the task
-    replans warm-started. A Scene stands for ``Task(scene)`` with the plan's waypoints.
-    Releases the GIL."""
+    replans warm-started. ``norm`` may be an :class:`Interpreter`, whose belief is updated in
+    place like the learner, or ``"adaptive"`` (a belief from the prior, for this step alone).
+    A Scene stands for ``Task(scene)`` with the plan's waypoints. Releases the GIL."""
 
 def run_experiment(
     config: Union[str, "os.PathLike[str]", Mapping[str, object]],

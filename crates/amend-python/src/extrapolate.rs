@@ -79,6 +79,17 @@ pub fn extrapolate<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let xi = trajectory(xi, "xi")?;
     let c = self::corrections(corrections)?;
+    if let Some(name) = norm.and_then(|n| n.extract::<String>().ok())
+        && name.trim().starts_with("adaptive")
+    {
+        // A belief from the prior, for these corrections alone: what `amend extrapolate
+        // --norm adaptive` does without a history (amend.Interpreter keeps one).
+        let mut interpreter = crate::interpreter::PyInterpreter::start(&name)?.inner;
+        let goal = goal(free_goal);
+        let xibar =
+            py.detach(|| guarded(|| interpreter.interpret(&xi, &c, goal).map_err(free_goal_hint)))?;
+        return Ok(trajectory_array(py, &xibar));
+    }
     let norm = match norm {
         Some(n) => norm_ref(n)?,
         None => std::borrow::Cow::Owned(Norm::velocity()),

@@ -23,6 +23,7 @@
 mod columns;
 mod convert;
 mod extrapolate;
+mod interpreter;
 mod learner;
 mod norm;
 mod plan;
@@ -44,6 +45,7 @@ fn _amend(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_RESTARTS", amend_plan::DEFAULT_RESTARTS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<norm::PyNorm>()?;
+    m.add_class::<interpreter::PyInterpreter>()?;
     m.add_function(wrap_pyfunction!(extrapolate::extrapolate, m)?)?;
     m.add_function(wrap_pyfunction!(extrapolate::extrapolate_many, m)?)?;
     m.add_function(wrap_pyfunction!(extrapolate::propagation, m)?)?;

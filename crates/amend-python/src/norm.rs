@@ -106,6 +106,13 @@ impl PyNorm {
 
 /// A norm by name, as the command line's --norm parses it.
 fn parse(name: &str) -> PyResult<Norm> {
+    if name.trim().starts_with("adaptive") {
+        return Err(AmendError::new_err(format!(
+            "'{name}' is a belief over norms, not one norm: use amend.Interpreter('{name}') \
+             (which keeps the belief from one correction to the next), or pass '{name}' to \
+             amend.extrapolate or amend.step (a belief from the prior, for that call alone)"
+        )));
+    }
     if matches!(name.trim(), "custom-a" | "custom-kernel") {
         return Err(AmendError::new_err(format!(
             "norm '{name}' needs its matrix: use amend.Norm.custom_matrix(A) or \

@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 
 use crate::convert::{AmendError, amend_err, flat_array, guarded, trajectory_array, vector_array};
 use crate::extrapolate::corrections as corrections_of;
+use crate::interpreter::{PyInterpreter, belief_dict};
 use crate::learner::{PyLearner, update_dict};
 use crate::norm::norm_arg;
 use crate::plan::{PyPlan, PyTask};
@@ -12,7 +13,9 @@ use crate::scene::PyScene;
 use crate::step_outcome::PyStep;
 
 /// One learning step: `corrections` of `plan` extrapolated under `norm`, `learner` observes
-/// phi(xi) and phi(xibar), and the task replans with the new weights.
+/// phi(xi) and phi(xibar), and the task replans with the new weights. `norm` is an
+/// `amend.Norm`, a name, `"adaptive"` (a belief from the prior, for this step alone) or an
+/// `amend.Interpreter`, whose belief the step moves (in place, like the learner).
 #[pyfunction]
 pub fn step<'py>(
     py: Python<'py>,
@@ -58,7 +61,15 @@ pub fn step<'py>(
         .map(|p| task.check_trajectory(&p, "plan"))
         .transpose()?;
     let c = corrections_of(corrections)?;
-    let norm = norm_arg(norm)?;
+    // The interpretation: a given interpreter (stepped in place), else a fresh one.
+    let given = norm.cast::<PyInterpreter>().ok();
+    let mut interpreter = match &given {
+        Some(i) => i.borrow().inner.clone(),
+        None => match norm.extract::<String>() {
+            Ok(name) if name.trim().starts_with("adaptive") => PyInterpreter::start(&name)?.inner,
+            _ => amend_core::Interpreter::Fixed(norm_arg(norm)?),
+        },
+    };
     let names = task.task.feature_names().to_vec();
     let mut learner = learner.borrow_mut();
     if let Some(sized) = &learner.inner {
@@ -66,15 +77,32 @@ pub fn step<'py>(
     }
     let boxed = learner.sized(names.len())?;
     let scene_task = task.task.as_ref();
+    let reading = &mut interpreter;
     let outcome = py.detach(|| {
         guarded(|| {
             let plan = match plan {
                 Some(p) => p,
                 None => scene_task.plan(boxed.weights(), None).trajectory,
             };
-            amend_learn::step(scene_task, &plan, &c, &norm, boxed.as_mut())
+            amend_learn::step_interpreted(scene_task, &plan, &c, reading, boxed.as_mut())
         })
     })?;
+    let norm = match &given {
+        Some(i) => {
+            let mut i = i.borrow_mut();
+            i.inner = interpreter;
+            i.label.clone()
+        }
+        None => match &interpreter {
+            amend_core::Interpreter::Fixed(n) => n.to_string(),
+            amend_core::Interpreter::Adaptive(_) => norm.extract::<String>()?.trim().to_string(),
+        },
+    };
+    let belief = outcome
+        .belief
+        .as_ref()
+        .map(|b| belief_dict(py, b).map(Bound::unbind))
+        .transpose()?;
     let observed = outcome.observed();
     let covariance = outcome.covariance.as_ref().map(|rows| {
         let k = rows.len();
@@ -91,7 +119,8 @@ pub fn step<'py>(
         covariance,
         plan: Py::new(py, PyPlan::new(py, outcome.plan)?)?,
         features: names,
-        norm: norm.to_string(),
+        norm,
+        belief,
         observed,
     })
 }

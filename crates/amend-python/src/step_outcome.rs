@@ -40,9 +40,13 @@ pub struct PyStep {
     /// The learned features' names.
     #[pyo3(get)]
     pub(crate) features: Vec<String>,
-    /// The norm's name.
+    /// The norm's name (or the interpretation's: `adaptive`, ...).
     #[pyo3(get)]
     pub(crate) norm: String,
+    /// The adaptive belief after this correction {"candidates", "probabilities", "mode"}, or
+    /// None for a fixed norm.
+    #[pyo3(get)]
+    pub(crate) belief: Option<Py<PyDict>>,
     /// What the learner observed, for replaying it (`Learner.replay`).
     pub(crate) observed: Observed,
 }

@@ -396,3 +396,36 @@ fn help_lists_every_learner() {
         );
     }
 }
+
+/// Four corrections of joint 2 close together, read under a wide kernel, overshoot far between
+/// them (the kernel interpolates every pinned point exactly): the extrapolated xibar leaves
+/// the joint's limits, and the step is refused with the waypoint, the joint and its limits.
+#[test]
+fn an_extrapolation_outside_the_limits_is_refused() {
+    let first = json!({"corrections": [{"index": 10, "q": [4.3, 2.6, 0.0, 2.0, -1.6, 2.6, 0.0]}]});
+    let (ok, out, err) = amend_step(&["--scene", "study-wide", "--norm", "velocity"], &first);
+    assert!(ok, "{err}");
+    let answer: Value = serde_json::from_str(&out).unwrap();
+    let plan: Trajectory = serde_json::from_value(answer["planned"].clone()).unwrap();
+    let corrections: Vec<Correction> = [(13, 0.5), (15, 0.3), (18, 0.8), (19, -0.2)]
+        .into_iter()
+        .map(|(t, by)| correction_at(&plan, t, 1, by))
+        .collect();
+    for c in &corrections {
+        Robot::jaco2().check_configuration(&c.q).unwrap();
+    }
+    let request = json!({"plan": plan, "corrections": corrections});
+    let (ok, out, err) = amend_step(&["--scene", "study-wide", "--norm", "rbf:5"], &request);
+    assert!(!ok && out.is_empty(), "{out}");
+    for needle in [
+        "xibar leaves the joint limits at waypoint",
+        "j2s7s300_joint_2",
+        "0.8203",
+        "nothing was learned",
+    ] {
+        assert!(err.contains(needle), "{err:?} lacks {needle:?}");
+    }
+    // The same corrections under the velocity norm stay inside and are learned from.
+    let (ok, _, err) = amend_step(&["--scene", "study-wide", "--norm", "velocity"], &request);
+    assert!(ok, "{err}");
+}
