@@ -4,6 +4,7 @@ import json
 import os
 import pathlib
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -19,7 +20,7 @@ Q = [0.5, 2.9, 0.3, 1.3, -2.0, 2.5, 0.7]
 
 
 @pytest.fixture(scope="session")
-def amend_bin():
+def amend_bin(pytestconfig):
     """The command line: $AMEND_BIN (scripts/test passes the binary `cargo test` just built),
     else target/debug/amend, built first if missing."""
     given = os.environ.get("AMEND_BIN")
@@ -28,6 +29,13 @@ def amend_bin():
     target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
     binary = target / "debug" / "amend"
     if not binary.exists():
+        # A debug build of the workspace takes minutes on a fresh checkout: say so, rather than
+        # seem to hang (set AMEND_BIN to use a binary that exists).
+        capture = pytestconfig.pluginmanager.getplugin("capturemanager")
+        with capture.global_and_fixture_disabled():
+            print(f"\nbuilding {binary} for the tests that run the command line (cargo build: "
+                  "minutes on a fresh checkout; AMEND_BIN=path uses a built one) ...",
+                  file=sys.stderr, flush=True)
         subprocess.run(["cargo", "build", "-q", "--bin", "amend"], cwd=REPO, check=True)
     return str(binary)
 

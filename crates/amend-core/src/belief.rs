@@ -10,7 +10,8 @@
 //!
 //! ```text
 //! r_j = (q_s[j] - xi_ref(i_s)[j])_s        the corrected points' deviations, joint j
-//! K_S = K[S, S] / mean(diag K) + eta I     S the corrected waypoints, eta the noise ratio
+//! K_S = K[S, S] / mean(diag K[F, F]) + eta I     S the corrected waypoints, F the free ones
+//!                                              (not the pinned start and goal), eta the noise ratio
 //! p(r | k, eta) ~ |K_S|^{-D/2} (sum_j r_j^T K_S^{-1} r_j)^{-N/2}  N = D |S|
 //! p(r | k) = mean over eta in {1e-4, 1e-3, 1e-2, 1e-1} of p(r | k, eta)
 //! P(k | corrections) ~ p(r | k)                                    (uniform prior)
@@ -244,6 +245,10 @@ impl Belief {
         corrections: &[Correction],
         goal: Goal,
     ) -> Result<Trajectory> {
+        // As a fixed norm refuses it: a reading needs at least one new correction.
+        if corrections.is_empty() {
+            return Err(Error::NoCorrections);
+        }
         let seen = match &self.seen {
             Some(seen) => {
                 let (n, dof) = (seen.reference.len(), seen.reference.dof());
@@ -263,15 +268,31 @@ impl Belief {
                 }
                 seen.clone()
             }
-            None => Seen {
-                reference: xi.clone(),
-                goal,
-                covariances: self
+            None => {
+                let covariances = self
                     .candidates
                     .iter()
                     .map(|norm| free_covariance(norm, xi.len(), goal))
-                    .collect::<Result<Vec<_>>>()?,
-            },
+                    .collect::<Result<Vec<_>>>()?;
+                // Names that differ can name one inner product at this length (a width given
+                // in waypoints and one in percent): the evidence could never separate them.
+                for (a, ka) in covariances.iter().enumerate() {
+                    for (b, kb) in covariances.iter().enumerate().skip(a + 1) {
+                        if (ka - kb).abs().max() <= 1e-12 * ka.abs().max() {
+                            return Err(Error::SameCandidates {
+                                first: self.candidates[a].to_string(),
+                                second: self.candidates[b].to_string(),
+                                n: xi.len(),
+                            });
+                        }
+                    }
+                }
+                Seen {
+                    reference: xi.clone(),
+                    goal,
+                    covariances,
+                }
+            }
         };
         let mut points = self.points.clone();
         let mut order = self.order.clone();
@@ -778,6 +799,33 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("goal free"), "{err}");
+        let err = belief
+            .interpret(&xi, &[], Goal::Fixed)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("no corrections given"), "{err}");
         assert_eq!(belief, before);
+    }
+
+    /// rbf:2 and rbf:25% name one kernel at n = 9 (25% of the 8 intervals is 2): refused at the
+    /// first reading, when n is known; at n = 13 they differ and are read.
+    #[test]
+    fn two_names_of_one_norm_are_refused_once_n_is_known() {
+        let two_names =
+            || Belief::new(vec!["rbf:2".parse().unwrap(), "rbf:25%".parse().unwrap()]).unwrap();
+        let c = [Correction::new(4, vec![1.0])];
+        let mut belief = two_names();
+        let err = belief
+            .interpret(&line(9, 1), &c, Goal::Fixed)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("'rbf:2' and 'rbf:25%' are the same norm at n = 9"),
+            "{err}"
+        );
+        assert_eq!(belief, two_names(), "nothing was taken as evidence");
+        two_names()
+            .interpret(&line(13, 1), &c, Goal::Fixed)
+            .unwrap();
     }
 }

@@ -231,6 +231,19 @@ pub enum Error {
         /// Its second position.
         second: usize,
     },
+    /// Two candidate norms that are one inner product at this trajectory length (e.g. rbf:2
+    /// and rbf:25% at n = 9), so the belief could never tell them apart.
+    #[error(
+        "'{first}' and '{second}' are the same norm at n = {n} waypoints: list each candidate norm once"
+    )]
+    SameCandidates {
+        /// The first candidate's label.
+        first: String,
+        /// The second's.
+        second: String,
+        /// The trajectory length at which they coincide.
+        n: usize,
+    },
     /// Corrections of a trajectory of another shape than the ones the belief has seen.
     #[error(
         "the corrections are of a trajectory of {n} waypoints x {dof} joints, but the adaptive interpretation's earlier corrections were of {expected_n} waypoints x {expected_dof} joints: one belief follows one task"

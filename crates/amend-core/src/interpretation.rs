@@ -111,6 +111,9 @@ impl FromStr for Interpretation {
             return Ok(Interpretation::adaptive());
         }
         if let Some(list) = text.strip_prefix("adaptive:") {
+            if list.trim().is_empty() {
+                return Err(Error::NoCandidates);
+            }
             let candidates = list
                 .split(',')
                 .map(|name| name.parse::<Norm>())
@@ -205,11 +208,13 @@ mod tests {
             assert_eq!(parsed.to_string(), text);
         }
         let msg = |t: &str| t.parse::<Interpretation>().unwrap_err().to_string();
-        assert!(
-            msg("adaptive:").contains("unknown norm ''"),
-            "{}",
-            msg("adaptive:")
-        );
+        for empty in ["adaptive:", "adaptive: "] {
+            assert!(
+                msg(empty).contains("needs at least one candidate norm"),
+                "{}",
+                msg(empty)
+            );
+        }
         assert!(msg("adaptive:velocity,velocity").contains("'velocity' is a candidate twice"));
         assert!(msg("adaptive:velocity,rbf").contains("needs its width"));
         assert!(

@@ -399,6 +399,23 @@ fn adaptive_learns_the_norm_from_a_history() {
         &request.to_string(),
         &["'velocity' is a candidate twice"],
     );
+    // No new correction is refused as under a fixed norm, history or not.
+    let empty = serde_json::json!({"trajectory": zeros, "corrections": [], "history": history});
+    refused(
+        &["--norm", "adaptive"],
+        &empty.to_string(),
+        &["no corrections given"],
+    );
+    refused(
+        &["--norm", "velocity"],
+        &self::request("[]"),
+        &["no corrections given"],
+    );
+    refused(
+        &["--norm", "adaptive:"],
+        &request.to_string(),
+        &["needs at least one candidate norm"],
+    );
     let (ok, _, stderr) = amend()
         .args([
             "propagation",
