@@ -689,6 +689,18 @@ mod passive_aggressive {
     use super::*;
     use amend_core::{Aggressiveness, PassiveAggressiveLearner};
 
+    /// A random case: k features, weights w, phi(xi), phi(xibar), d = their difference, and
+    /// an efficiency change e that makes the loss w . d + e of either sign.
+    #[allow(clippy::type_complexity)]
+    fn random_case(rng: &mut ChaCha8Rng) -> (usize, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, f64) {
+        let k = rng.random_range(1..6);
+        let w = vector(rng, k, 2.0);
+        let wanted = vector(rng, k, 1.0);
+        let (planned, corrected, d) = pair(rng, &wanted);
+        let e = rng.random_range(-1.0..3.0);
+        (k, w, planned, corrected, d, e)
+    }
+
     /// The update is the Euclidean projection of w onto the half-space {w' : w' . d + e <= 0}:
     /// checked by its KKT conditions (the constraint holds with equality and the change is a
     /// non-positive multiple of d) and against 2,000 random points of the half-space, none of
@@ -697,11 +709,7 @@ mod passive_aggressive {
     fn the_step_is_the_projection_onto_the_preferred_half_space() {
         let mut rng = ChaCha8Rng::seed_from_u64(61);
         for case in 0..200 {
-            let k = rng.random_range(1..6);
-            let w = vector(&mut rng, k, 2.0);
-            let wanted = vector(&mut rng, k, 1.0);
-            let (planned, corrected, d) = pair(&mut rng, &wanted);
-            let e = rng.random_range(-1.0..3.0);
+            let (k, w, planned, corrected, d, e) = random_case(&mut rng);
             let mut learner = PassiveAggressiveLearner::new(k, 1.0)
                 .unwrap()
                 .with_initial(&w)
@@ -770,11 +778,7 @@ mod passive_aggressive {
         let mut rng = ChaCha8Rng::seed_from_u64(2006);
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         for case in 0..200 {
-            let k = rng.random_range(1..6);
-            let w = vector(&mut rng, k, 2.0);
-            let wanted = vector(&mut rng, k, 1.0);
-            let (planned, corrected, d) = pair(&mut rng, &wanted);
-            let e = rng.random_range(-1.0..3.0);
+            let (k, w, planned, corrected, d, e) = random_case(&mut rng);
             let c = 10f64.powf(rng.random_range(-2.0..2.0));
             for aggressiveness in [Aggressiveness::Capped, Aggressiveness::Smoothed] {
                 let mut learner =
