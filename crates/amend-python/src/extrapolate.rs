@@ -4,11 +4,9 @@ use amend_core::{Correction, Goal, Norm, Trajectory};
 use numpy::ndarray::Array3;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
 
-use crate::convert::{
-    AmendError, guarded, trajectory, trajectory_array, vector_array, vector_named,
-};
+use crate::convert::{AmendError, guarded, trajectory, trajectory_array, vector_array};
+use crate::corrections::corrections as corrections_of;
 use crate::norm::{norm_arg, norm_ref};
 
 /// Above this many values of xi times corrections, extrapolation releases the GIL (below, the
@@ -17,39 +15,6 @@ const DETACH_ABOVE: usize = 4096;
 
 fn goal(free_goal: bool) -> Goal {
     if free_goal { Goal::Free } else { Goal::Fixed }
-}
-
-/// Corrections as `{index: q}` or a sequence of `(index, q)` pairs.
-pub fn corrections(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Correction>> {
-    let one = |index: &Bound<'_, PyAny>, q: &Bound<'_, PyAny>| -> PyResult<Correction> {
-        let index: usize = index.extract().map_err(|_| {
-            AmendError::new_err(format!(
-                "a correction's index must be a waypoint number >= 0, not {}",
-                index.repr().map_or_else(|_| "?".into(), |r| r.to_string())
-            ))
-        })?;
-        let q = vector_named(q, || format!("the correction of waypoint {index}"))?;
-        Ok(Correction::new(index, q))
-    };
-    if let Ok(dict) = obj.cast::<PyDict>() {
-        return dict.iter().map(|(k, v)| one(&k, &v)).collect();
-    }
-    let refuse = || {
-        AmendError::new_err(
-            "corrections must be a dict {index: q} or a list of (index, q) pairs".to_string(),
-        )
-    };
-    if obj.is_instance_of::<PyString>() {
-        return Err(refuse());
-    }
-    let mut out = Vec::new();
-    for item in obj.try_iter().map_err(|_| refuse())? {
-        let item = item?;
-        let (index, q): (Bound<'_, PyAny>, Bound<'_, PyAny>) =
-            item.extract().map_err(|_| refuse())?;
-        out.push(one(&index, &q)?);
-    }
-    Ok(out)
 }
 
 /// A refused correction of the goal, with how these functions leave it free.
@@ -78,7 +43,7 @@ pub fn extrapolate<'py>(
     free_goal: bool,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let xi = trajectory(xi, "xi")?;
-    let c = self::corrections(corrections)?;
+    let c = corrections_of(corrections)?;
     if let Some(name) = norm.and_then(|n| n.extract::<String>().ok())
         && name.trim().starts_with("adaptive")
     {
@@ -122,7 +87,7 @@ pub fn extrapolate_many<'py>(
         .enumerate()
     {
         sets.push(
-            self::corrections(&item?)
+            corrections_of(&item?)
                 .map_err(|e| AmendError::new_err(format!("corrections[{k}]: {}", e.value(py))))?,
         );
     }

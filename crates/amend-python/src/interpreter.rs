@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{amend_err, guarded, trajectory, trajectory_array, vector_array};
-use crate::extrapolate::corrections as corrections_of;
+use crate::corrections::corrections as corrections_of;
 use crate::norm::PyNorm;
 
 /// The reading of a person's corrections: `Interpreter("adaptive")` (or

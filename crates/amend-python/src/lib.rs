@@ -22,6 +22,7 @@
 
 mod columns;
 mod convert;
+mod corrections;
 mod extrapolate;
 mod interpreter;
 mod learner;

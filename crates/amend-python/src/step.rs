@@ -4,7 +4,7 @@ use amend_learn::Task;
 use pyo3::prelude::*;
 
 use crate::convert::{AmendError, amend_err, flat_array, guarded, trajectory_array, vector_array};
-use crate::extrapolate::corrections as corrections_of;
+use crate::corrections::corrections as corrections_of;
 use crate::interpreter::{PyInterpreter, belief_dict};
 use crate::learner::{PyLearner, update_dict};
 use crate::norm::norm_arg;
