@@ -45,7 +45,7 @@ pub fn extrapolate<'py>(
     let xi = trajectory(xi, "xi")?;
     let c = corrections_of(corrections)?;
     if let Some(name) = norm.and_then(|n| n.extract::<String>().ok())
-        && name.trim().starts_with("adaptive")
+        && crate::norm::names_adaptive(&name)
     {
         // A belief from the prior, for these corrections alone: what `amend extrapolate
         // --norm adaptive` does without a history (amend.Interpreter keeps one).

@@ -96,10 +96,9 @@ impl PyInterpreter {
         let xi = trajectory(xi, "xi")?;
         let c = corrections_of(corrections)?;
         let goal = if free_goal { Goal::Free } else { Goal::Fixed };
-        let mut next = self.inner.clone();
-        let inner = &mut next;
+        // A refused correction leaves the interpreter as it was (Interpreter::interpret).
+        let inner = &mut self.inner;
         let xibar = py.detach(|| guarded(|| inner.interpret(&xi, &c, goal)))?;
-        self.inner = next;
         Ok(trajectory_array(py, &xibar))
     }
 

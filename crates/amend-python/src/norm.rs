@@ -104,9 +104,16 @@ impl PyNorm {
     }
 }
 
+/// Whether `name` names the adaptive interpretation (`adaptive`, `adaptive:NORM,...`), a
+/// belief over norms that `amend.Interpreter` reads, not one norm.
+pub fn names_adaptive(name: &str) -> bool {
+    let name = name.trim();
+    name == "adaptive" || name.starts_with("adaptive:")
+}
+
 /// A norm by name, as the command line's --norm parses it.
 fn parse(name: &str) -> PyResult<Norm> {
-    if name.trim().starts_with("adaptive") {
+    if names_adaptive(name) {
         return Err(AmendError::new_err(format!(
             "'{name}' is a belief over norms, not one norm: use amend.Interpreter('{name}') \
              (which keeps the belief from one correction to the next), or pass '{name}' to \

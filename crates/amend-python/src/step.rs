@@ -7,7 +7,7 @@ use crate::convert::{AmendError, amend_err, flat_array, guarded, trajectory_arra
 use crate::corrections::corrections as corrections_of;
 use crate::interpreter::{PyInterpreter, belief_dict};
 use crate::learner::{PyLearner, update_dict};
-use crate::norm::norm_arg;
+use crate::norm::{names_adaptive, norm_arg};
 use crate::plan::{PyPlan, PyTask};
 use crate::scene::PyScene;
 use crate::step_outcome::PyStep;
@@ -63,11 +63,20 @@ pub fn step<'py>(
     let c = corrections_of(corrections)?;
     // The interpretation: a given interpreter (stepped in place), else a fresh one.
     let given = norm.cast::<PyInterpreter>().ok();
-    let mut interpreter = match &given {
-        Some(i) => i.borrow().inner.clone(),
+    let PyInterpreter {
+        label: norm_label,
+        inner: mut interpreter,
+    } = match &given {
+        Some(i) => i.borrow().clone(),
         None => match norm.extract::<String>() {
-            Ok(name) if name.trim().starts_with("adaptive") => PyInterpreter::start(&name)?.inner,
-            _ => amend_core::Interpreter::Fixed(norm_arg(norm)?),
+            Ok(name) if names_adaptive(&name) => PyInterpreter::start(&name)?,
+            _ => {
+                let fixed = norm_arg(norm)?;
+                PyInterpreter {
+                    label: fixed.to_string(),
+                    inner: amend_core::Interpreter::Fixed(fixed),
+                }
+            }
         },
     };
     let names = task.task.feature_names().to_vec();
@@ -87,17 +96,9 @@ pub fn step<'py>(
             amend_learn::step_interpreted(scene_task, &plan, &c, reading, boxed.as_mut())
         })
     })?;
-    let norm = match &given {
-        Some(i) => {
-            let mut i = i.borrow_mut();
-            i.inner = interpreter;
-            i.label.clone()
-        }
-        None => match &interpreter {
-            amend_core::Interpreter::Fixed(n) => n.to_string(),
-            amend_core::Interpreter::Adaptive(_) => norm.extract::<String>()?.trim().to_string(),
-        },
-    };
+    if let Some(i) = &given {
+        i.borrow_mut().inner = interpreter;
+    }
     let belief = outcome
         .belief
         .as_ref()
@@ -119,7 +120,7 @@ pub fn step<'py>(
         covariance,
         plan: Py::new(py, PyPlan::new(py, outcome.plan)?)?,
         features: names,
-        norm,
+        norm: norm_label,
         belief,
         observed,
     })

@@ -449,9 +449,9 @@ impl LearnerSpec {
                 "confidence".into()
             }
             LearnerSpec::Confidence { threshold } => format!("confidence:{threshold}"),
-            LearnerSpec::PassiveAggressive => "passive-aggressive".into(),
-            LearnerSpec::PassiveAggressiveI => "passive-aggressive-i".into(),
-            LearnerSpec::PassiveAggressiveII => "passive-aggressive-ii".into(),
+            LearnerSpec::PassiveAggressive => Aggressiveness::Unbounded.label().into(),
+            LearnerSpec::PassiveAggressiveI => Aggressiveness::Capped.label().into(),
+            LearnerSpec::PassiveAggressiveII => Aggressiveness::Smoothed.label().into(),
         }
     }
 

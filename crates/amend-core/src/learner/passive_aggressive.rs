@@ -40,6 +40,17 @@ pub enum Aggressiveness {
     Smoothed,
 }
 
+impl Aggressiveness {
+    /// The learner's name: `passive-aggressive`, `passive-aggressive-i`, `passive-aggressive-ii`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Aggressiveness::Unbounded => "passive-aggressive",
+            Aggressiveness::Capped => "passive-aggressive-i",
+            Aggressiveness::Smoothed => "passive-aggressive-ii",
+        }
+    }
+}
+
 /// The passive-aggressive learner: w moves just far enough that xibar is preferred (PA), or
 /// at most C far (PA-I), or a shrunk step (PA-II).
 ///
@@ -133,11 +144,7 @@ impl Learner for PassiveAggressiveLearner {
         let efficiency = observation
             .efficiency_change
             .ok_or(Error::MissingObservation {
-                learner: match self.aggressiveness {
-                    Aggressiveness::Unbounded => "passive-aggressive",
-                    Aggressiveness::Capped => "passive-aggressive-i",
-                    Aggressiveness::Smoothed => "passive-aggressive-ii",
-                },
+                learner: self.aggressiveness.label(),
                 field: "efficiency_change",
                 how: "lambda (E(xibar) - E(xi)), the change of the cost that is not learned (Task::efficiency_cost)",
             })?;

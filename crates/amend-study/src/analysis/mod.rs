@@ -580,12 +580,6 @@ fn write_factorial(f: &mut fmt::Formatter<'_>, x: &Factorial) -> fmt::Result {
             )?;
         }
         Outcome::Done { result } => {
-            let factors = |list: &[(String, Vec<String>)]| {
-                list.iter()
-                    .map(|(n, l)| format!("{n} ({})", l.len()))
-                    .collect::<Vec<_>>()
-                    .join(" x ")
-            };
             writeln!(
                 f,
                 "  factorial ANOVA, {} participants{left_out}; between: {}; within: {}{}",
@@ -649,12 +643,6 @@ fn write_factorial(f: &mut fmt::Formatter<'_>, x: &Factorial) -> fmt::Result {
             writeln!(f, "  the paper's model: not run: {message}")
         }
         Some(Outcome::Done { result }) => {
-            let factors = |list: &[(String, Vec<String>)]| {
-                list.iter()
-                    .map(|(n, l)| format!("{n} ({})", l.len()))
-                    .collect::<Vec<_>>()
-                    .join(" x ")
-            };
             writeln!(
                 f,
                 "  the paper's model ({} observations of {} participants; to compare with the paper's table, not the right model here): between effects against the participants within groups, every within effect against one pooled within-participant residual; crossed: {}{}",
@@ -767,6 +755,14 @@ fn write_cells(
         writeln!(f)?;
     }
     Ok(())
+}
+
+/// "norm (2) x time (5)": factors with their level counts, as the printed report names them.
+fn factors(list: &[(String, Vec<String>)]) -> String {
+    list.iter()
+        .map(|(n, l)| format!("{n} ({})", l.len()))
+        .collect::<Vec<_>>()
+        .join(" x ")
 }
 
 #[cfg(test)]
