@@ -106,6 +106,40 @@ impl<T: Real> BandCholesky<T> {
         Ok(Self { rows, inv_diag })
     }
 
+    /// The diagonal of A^{-1}, by the Takahashi recurrence on the factor: O(m B^2), where
+    /// inverting A would cost O(m^3) (the belief's prior needs the mean variance at n in
+    /// the thousands). Z = A^{-1} = L^{-T} L^{-1} satisfies, for the entries within the band,
+    /// Z[j, i] = (delta_ij / L[i, i] - sum_{k = i+1}^{i+B} L[k, i] Z[k, j]) / L[i, i], j >= i,
+    /// computed from the last row up; only a band of Z is ever touched.
+    pub fn inverse_diagonal<const B: usize>(&self) -> Vec<T> {
+        let m = self.rows.len();
+        let zero = T::default();
+        // band[i][d] = Z[i + d, i] for d = 0..=B.
+        let mut band = vec![[zero; WIDTH]; m];
+        let z = |band: &[[T; WIDTH]], a: usize, b: usize| {
+            let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+            band[lo][hi - lo]
+        };
+        for i in (0..m).rev() {
+            let reach = B.min(m - 1 - i);
+            for d in (0..=reach).rev() {
+                let j = i + d;
+                let mut s = if d == 0 { self.inv_diag[i] } else { zero };
+                for e in 1..=reach {
+                    // L[i + e, i] = rows[i + e][e]
+                    s = s - self.rows[i + e][e] * z(&band, i + e, j);
+                }
+                band[i][d] = s * self.inv_diag[i];
+            }
+        }
+        band.iter().map(|row| row[0]).collect()
+    }
+
+    /// The matrix's size m.
+    pub fn size(&self) -> usize {
+        self.rows.len()
+    }
+
     /// Solves A x = rhs in place.
     pub fn solve_in_place<const B: usize>(&self, x: &mut [T]) {
         self.solve_from::<B>(0, x);
@@ -199,6 +233,39 @@ mod tests {
         check::<f64, 3>();
         check::<DoubleDouble, 1>();
         check::<DoubleDouble, 3>();
+    }
+
+    fn check_inverse_diagonal<T: Real, const B: usize>() {
+        for m in [1, 2, 3, 5, 12] {
+            let entry = |i: usize, d: usize| match d {
+                0 => 6.0 + (i as f64 * 0.7).cos(),
+                1 => -1.2 + 0.05 * i as f64,
+                2 => 0.4,
+                _ => -0.2,
+            };
+            let dense = DMatrix::from_fn(m, m, |i, j| {
+                let (hi, lo) = if i >= j { (i, j) } else { (j, i) };
+                if hi - lo <= B { entry(hi, hi - lo) } else { 0.0 }
+            });
+            let reference = dense.try_inverse().unwrap();
+            let got = BandCholesky::<T>::factor::<B>(m, entry)
+                .unwrap()
+                .inverse_diagonal::<B>();
+            for i in 0..m {
+                let (g, e) = (got[i].to_f64(), reference[(i, i)]);
+                assert!((g - e).abs() < 1e-14 * e.abs(), "B = {B}, m = {m}, row {i}: {g} vs {e}");
+            }
+        }
+    }
+
+    /// The Takahashi diagonal against a dense inverse, every bandwidth, sizes below and above it.
+    #[test]
+    fn inverse_diagonal_agrees_with_dense_inverse() {
+        check_inverse_diagonal::<f64, 1>();
+        check_inverse_diagonal::<f64, 2>();
+        check_inverse_diagonal::<f64, 3>();
+        check_inverse_diagonal::<DoubleDouble, 2>();
+        check_inverse_diagonal::<DoubleDouble, 3>();
     }
 
     #[test]

@@ -54,12 +54,13 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
-use crate::constraints::{Correction, Goal};
+use crate::constraints::{Correction, Goal, check_corrections};
 use crate::error::{Error, Result};
 use crate::extrapolate::extrapolate;
 use crate::norm::{DenseForm, InnerProduct, Norm};
+use crate::prior::Prior;
 use crate::trajectory::Trajectory;
 
 /// The grid of eta, the corrections' noise variance as a fraction of the deviation's average
@@ -115,14 +116,27 @@ pub struct Belief {
     /// The log likelihood of the person's answers ([`Belief::prefer`]) under each candidate,
     /// up to a shared constant (0 before any answer).
     log_answers: Vec<f64>,
+    /// P(eta | corrections, k) over [`NOISE_RATIOS`] for every candidate: how noisy the
+    /// corrections look under it, which its reading uses (uniform before any evidence).
+    noise: Vec<[f64; NOISE_RATIOS.len()]>,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 struct Seen {
     reference: Trajectory,
     goal: Goal,
-    covariances: Vec<DMatrix<f64>>,
+    /// Each candidate's prior covariance K at this length and goal rule.
+    priors: Vec<Prior>,
 }
+
+/// The priors follow from the candidates, the length and the goal rule: equal when those are.
+impl PartialEq for Seen {
+    fn eq(&self, other: &Self) -> bool {
+        self.reference == other.reference && self.goal == other.goal
+    }
+}
+
+const UNIFORM_NOISE: [f64; NOISE_RATIOS.len()] = [1.0 / NOISE_RATIOS.len() as f64; NOISE_RATIOS.len()];
 
 impl Belief {
     /// A uniform belief over `candidates` (at least one, none twice).
@@ -147,6 +161,7 @@ impl Belief {
             order: Vec::new(),
             log_evidence: vec![0.0; k],
             log_answers: vec![0.0; k],
+            noise: vec![UNIFORM_NOISE; k],
         })
     }
 
@@ -249,6 +264,7 @@ impl Belief {
         if corrections.is_empty() {
             return Err(Error::NoCorrections);
         }
+        check_corrections(xi.len(), xi.dof(), corrections, goal)?;
         let seen = match &self.seen {
             Some(seen) => {
                 let (n, dof) = (seen.reference.len(), seen.reference.dof());
@@ -269,28 +285,28 @@ impl Belief {
                 seen.clone()
             }
             None => {
-                let covariances = self
-                    .candidates
-                    .iter()
-                    .map(|norm| free_covariance(norm, xi.len(), goal))
-                    .collect::<Result<Vec<_>>>()?;
                 // Names that differ can name one inner product at this length (a width given
                 // in waypoints and one in percent): the evidence could never separate them.
-                for (a, ka) in covariances.iter().enumerate() {
-                    for (b, kb) in covariances.iter().enumerate().skip(a + 1) {
-                        if (ka - kb).abs().max() <= 1e-12 * ka.abs().max() {
+                for (a, first) in self.candidates.iter().enumerate() {
+                    for second in &self.candidates[a + 1..] {
+                        if same_norm_at(first, second, xi.len())? {
                             return Err(Error::SameCandidates {
-                                first: self.candidates[a].to_string(),
-                                second: self.candidates[b].to_string(),
+                                first: first.to_string(),
+                                second: second.to_string(),
                                 n: xi.len(),
                             });
                         }
                     }
                 }
+                let priors = self
+                    .candidates
+                    .iter()
+                    .map(|norm| Prior::new(norm, xi.len(), goal))
+                    .collect::<Result<Vec<_>>>()?;
                 Seen {
                     reference: xi.clone(),
                     goal,
-                    covariances,
+                    priors,
                 }
             }
         };
@@ -301,23 +317,28 @@ impl Belief {
             order.retain(|&i| i != c.index);
             order.push(c.index);
         }
-        // Read first: a bad correction is refused by the extrapolation before it is evidence.
+        let (log_evidence, noise): (Vec<f64>, Vec<_>) = seen
+            .priors
+            .iter()
+            .map(|prior| log_evidence(prior, &seen.reference, &points))
+            .unzip();
+        // Read before anything is kept: a reading refused leaves the belief as it was.
         let earlier = earlier_points(&order, &points, corrections);
         let predictions = self
             .candidates
             .iter()
-            .map(|norm| read_through(norm, xi, &earlier, corrections, goal))
+            .zip(&seen.priors)
+            .zip(&noise)
+            .map(|((norm, prior), noise)| {
+                read_through(norm, Some((prior, noise)), xi, &earlier, corrections, goal)
+            })
             .collect::<Result<Vec<_>>>()?;
-        let log_evidence = seen
-            .covariances
-            .iter()
-            .map(|k| log_evidence(k, &seen.reference, &points))
-            .collect::<Vec<_>>();
 
         self.seen = Some(seen);
         self.points = points;
         self.order = order;
         self.log_evidence = log_evidence;
+        self.noise = noise;
         let p = self.probabilities();
         let mut mixture = vec![0.0; xi.as_flat().len()];
         for (weight, guess) in p.iter().zip(&predictions) {
@@ -362,7 +383,14 @@ impl Belief {
             });
         };
         let earlier = earlier_points(&self.order, &self.points, latest);
-        read_through(norm, xi, &earlier, latest, goal)
+        let prior = self.seen.as_ref().map(|seen| (&seen.priors[k], &self.noise[k]));
+        read_through(norm, prior, xi, &earlier, latest, goal)
+    }
+
+    /// P(eta | corrections, k) for every candidate over [`NOISE_RATIOS`]: how noisy the
+    /// corrections look under each; its reading weighs its noise levels so.
+    pub fn noise(&self) -> &[[f64; NOISE_RATIOS.len()]] {
+        &self.noise
     }
 }
 
@@ -380,106 +408,176 @@ fn earlier_points(
         .collect()
 }
 
-/// `norm`'s extrapolation of `xi` through `latest` and `earlier` (oldest first), letting go of
-/// the oldest earlier points while the kernel system is too ill-conditioned to pin them all;
-/// the pinned points exactly where they were put (xi + P (q - xi) can round).
+/// Whether `a` and `b` are one inner product at length `n`: a width in percent is a width in
+/// waypoints once n is known; a custom matrix is compared entry by entry.
+fn same_norm_at(a: &Norm, b: &Norm, n: usize) -> Result<bool> {
+    let resolved = |norm: &Norm| -> Result<Norm> {
+        Ok(match norm {
+            Norm::RbfFraction(f) => Norm::Rbf(f.at(n)?),
+            other => other.clone(),
+        })
+    };
+    let (a, b) = (resolved(a)?, resolved(b)?);
+    let custom = |norm: &Norm| matches!(norm, Norm::CustomMetric(_) | Norm::CustomKernel(_));
+    if !(custom(&a) || custom(&b)) {
+        return Ok(a == b);
+    }
+    // A custom matrix is n x n already: compare the dense forms, a metric with a kernel
+    // through its inverse.
+    let close = |x: &DMatrix<f64>, y: &DMatrix<f64>| (x - y).abs().max() <= 1e-12 * x.abs().max();
+    Ok(match (a.dense(n)?, b.dense(n)?) {
+        (DenseForm::Metric(x), DenseForm::Metric(y)) | (DenseForm::Kernel(x), DenseForm::Kernel(y)) => {
+            close(&x, &y)
+        }
+        (DenseForm::Metric(m), DenseForm::Kernel(g)) | (DenseForm::Kernel(g), DenseForm::Metric(m)) => {
+            m.try_inverse().is_some_and(|inverse| close(&inverse, &g))
+        }
+    })
+}
+
+/// Candidate `norm`'s reading of `xi`: the posterior mean of the intended trajectory under its
+/// prior given the corrected points, the `latest` ones met exactly and the `earlier` ones
+/// (oldest first) seen through the noise the evidence found, eta weighted by `prior`'s
+/// P(eta | corrections); see the module's documentation. A reading must stay within the
+/// superposition bound: no joint of any waypoint moves farther than the sum of what each of
+/// these corrections, extrapolated alone by this norm (the paper's reading), moves it, or than
+/// the latest corrections' own extrapolation does. One that does not lets go of the oldest
+/// earlier points until it is within it; the latest alone always is. Without a prior yet (no
+/// evidence), the latest alone.
 fn read_through(
     norm: &Norm,
+    prior: Option<(&Prior, &[f64; NOISE_RATIOS.len()])>,
     xi: &Trajectory,
     earlier: &[Correction],
     latest: &[Correction],
     goal: Goal,
 ) -> Result<Trajectory> {
-    let pin = |mut read: Trajectory, pinned: &[Correction]| -> Result<Trajectory> {
-        for c in pinned {
+    let pin = |mut read: Trajectory| -> Result<Trajectory> {
+        for c in latest {
             read.set_waypoint(c.index, &c.q)?;
         }
         Ok(read)
     };
+    let alone = pin(extrapolate(xi, latest, norm, goal)?)?;
+    let Some((prior, noise)) = prior.filter(|_| !earlier.is_empty()) else {
+        return Ok(alone);
+    };
+    let bound = superposition_bound(norm, xi, earlier, &alone, latest, goal)?;
+    let within = |read: &Trajectory| {
+        read.as_flat()
+            .iter()
+            .zip(xi.as_flat())
+            .zip(bound.as_flat())
+            .all(|((r, x), b)| (r - x).abs() <= b * (1.0 + 1e-12) + f64::EPSILON * x.abs())
+    };
     for first in 0..earlier.len() {
-        let mut pinned = earlier[first..].to_vec();
-        pinned.extend_from_slice(latest);
-        match extrapolate(xi, &pinned, norm, goal) {
-            Err(Error::IllConditionedKernel { .. }) => continue,
-            answer => return pin(answer?, &pinned),
+        if let Some(read) = posterior_mean(prior, noise, xi, &earlier[first..], latest)? {
+            let read = pin(read)?;
+            if within(&read) {
+                return Ok(read);
+            }
         }
     }
-    pin(extrapolate(xi, latest, norm, goal)?, latest)
+    Ok(alone)
 }
 
-/// K: the prior covariance of the waypoints that are not pinned ends, A^{-1} conditioned on
-/// the start (and the goal, when fixed) staying put; rows and columns of the pinned ends 0.
-/// A metric gives it as (A[F, F])^{-1}; a kernel G as G[F, F] - G[F, E] G[E, E]^{-1} G[E, F].
-fn free_covariance(norm: &Norm, n: usize, goal: Goal) -> Result<DMatrix<f64>> {
-    let free: Vec<usize> = match goal {
-        Goal::Fixed => (1..n - 1).collect(),
-        Goal::Free => (1..n).collect(),
-    };
-    let ends: Vec<usize> = match goal {
-        Goal::Fixed => vec![0, n - 1],
-        Goal::Free => vec![0],
-    };
-    let pick = |m: &DMatrix<f64>, rows: &[usize], cols: &[usize]| {
-        DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
-    };
-    let singular = || Error::FactorisationFailed {
-        norm: norm.to_string(),
-        indices: ends.clone(),
-        row: 0,
-        pivot: 0.0,
-    };
-    let k_free = match norm.dense(n)? {
-        DenseForm::Metric(a) => pick(&a, &free, &free)
-            .cholesky()
-            .ok_or_else(singular)?
-            .inverse(),
-        DenseForm::Kernel(g) => {
-            let g_ee = pick(&g, &ends, &ends).cholesky().ok_or_else(singular)?;
-            let g_fe = pick(&g, &free, &ends);
-            pick(&g, &free, &free) - &g_fe * g_ee.solve(&g_fe.transpose())
-        }
-    };
-    let mut k = DMatrix::zeros(n, n);
-    for (a, &i) in free.iter().enumerate() {
-        for (b, &j) in free.iter().enumerate() {
-            k[(i, j)] = k_free[(a, b)];
+/// The bound of [`read_through`], per waypoint and joint (a trajectory of magnitudes):
+/// max(sum_s |q_s - xi_s| |p_s(t)|, |alone(t) - xi(t)|), p_s the norm's propagation of a unit
+/// correction at s alone, over every corrected point s.
+fn superposition_bound(
+    norm: &Norm,
+    xi: &Trajectory,
+    earlier: &[Correction],
+    alone: &Trajectory,
+    latest: &[Correction],
+    goal: Goal,
+) -> Result<Trajectory> {
+    let dof = xi.dof();
+    let mut bound = vec![0.0; xi.as_flat().len()];
+    for c in earlier.iter().chain(latest) {
+        let spread = crate::extrapolate::propagation(norm, xi.len(), c.index, goal)?;
+        for (t, p) in spread.iter().enumerate() {
+            for j in 0..dof {
+                bound[t * dof + j] += (c.q[j] - xi.waypoint(c.index)[j]).abs() * p.abs();
+            }
         }
     }
-    Ok(k)
+    for ((b, a), x) in bound.iter_mut().zip(alone.as_flat()).zip(xi.as_flat()) {
+        *b = b.max((a - x).abs());
+    }
+    Trajectory::from_flat(xi.len(), dof, bound)
+}
+
+/// xi + sum_eta P(eta) K[:, S] (K[S, S] + eta scale N)^{-1} (q_S - xi_S), N = 1 on the
+/// `noisy` points' diagonal and 0 on the `exact` ones'; None if that system cannot be solved.
+fn posterior_mean(
+    prior: &Prior,
+    noise: &[f64; NOISE_RATIOS.len()],
+    xi: &Trajectory,
+    noisy: &[Correction],
+    exact: &[Correction],
+) -> Result<Option<Trajectory>> {
+    let points: Vec<&Correction> = noisy.iter().chain(exact).collect();
+    let indices: Vec<usize> = points.iter().map(|c| c.index).collect();
+    let m = indices.len();
+    let dof = xi.dof();
+    let k_s = prior.columns(&indices);
+    let k_ss = DMatrix::from_fn(m, m, |a, b| k_s[(indices[a], b)]);
+    let change = DMatrix::from_fn(m, dof, |a, j| points[a].q[j] - xi.waypoint(indices[a])[j]);
+    let mut weights = DMatrix::zeros(m, dof);
+    for (&eta, &p) in NOISE_RATIOS.iter().zip(noise) {
+        if p == 0.0 {
+            continue;
+        }
+        let mut system = k_ss.clone();
+        for a in 0..noisy.len() {
+            system[(a, a)] += eta * prior.scale();
+        }
+        let Some(cholesky) = system.cholesky() else {
+            return Ok(None);
+        };
+        weights += cholesky.solve(&change) * p;
+    }
+    let deviation = k_s * weights;
+    let mut read = xi.clone();
+    for t in 0..xi.len() {
+        let q: Vec<f64> = (0..dof).map(|j| xi.waypoint(t)[j] + deviation[(t, j)]).collect();
+        read.set_waypoint(t, &q)?;
+    }
+    Ok(read.as_flat().iter().all(|v| v.is_finite()).then_some(read))
 }
 
 /// log p(r | k) up to a constant shared by all candidates, for the deviations of `points` from
-/// `reference` under the prior covariance `k` (see the module's documentation); 0 with fewer
-/// than two corrected waypoints, or no deviation at all, where no candidate is favoured.
+/// `reference` under the prior `prior` (see the module's documentation), and P(eta | r, k) over
+/// [`NOISE_RATIOS`]; 0 and uniform with fewer than two corrected waypoints, or no deviation at
+/// all, where no candidate is favoured.
 fn log_evidence(
-    k: &DMatrix<f64>,
+    prior: &Prior,
     reference: &Trajectory,
     points: &BTreeMap<usize, Vec<f64>>,
-) -> f64 {
+) -> (f64, [f64; NOISE_RATIOS.len()]) {
     let indices: Vec<usize> = points.keys().copied().collect();
     let m = indices.len();
-    if m < 2 {
-        return 0.0;
-    }
-    let free: Vec<f64> = (0..k.nrows())
-        .map(|i| k[(i, i)])
-        .filter(|&v| v > 0.0)
-        .collect();
-    let scale = free.iter().sum::<f64>() / free.len() as f64;
     let dof = reference.dof();
-    let deviations: Vec<nalgebra::DVector<f64>> = (0..dof)
+    let deviations: Vec<DVector<f64>> = (0..dof)
         .map(|j| {
-            nalgebra::DVector::from_fn(m, |a, _| {
+            DVector::from_fn(m, |a, _| {
                 points[&indices[a]][j] - reference.waypoint(indices[a])[j]
             })
         })
         .collect();
+    let deviated = deviations.iter().any(|r| r.iter().any(|&v| v != 0.0));
+    if m < 2 || !deviated {
+        return (0.0, UNIFORM_NOISE);
+    }
+    let scale = prior.scale();
+    let k = prior.columns(&indices);
     let scored = (dof * m) as f64;
     let per_ratio: Vec<f64> = NOISE_RATIOS
         .iter()
         .map(|&eta| {
             let k_s = DMatrix::from_fn(m, m, |a, b| {
-                k[(indices[a], indices[b])] / scale + if a == b { eta } else { 0.0 }
+                k[(indices[a], b)] / scale + if a == b { eta } else { 0.0 }
             });
             let Some(cholesky) = k_s.cholesky() else {
                 return f64::NEG_INFINITY;
@@ -489,12 +587,14 @@ fn log_evidence(
             -(dof as f64) / 2.0 * log_det - scored / 2.0 * quadratic.ln()
         })
         .collect();
-    let deviated = deviations.iter().any(|r| r.iter().any(|&v| v != 0.0));
-    if !deviated {
-        return 0.0;
-    }
     let top = per_ratio.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    top + (per_ratio.iter().map(|l| (l - top).exp()).sum::<f64>() / per_ratio.len() as f64).ln()
+    let relative: Vec<f64> = per_ratio.iter().map(|l| (l - top).exp()).collect();
+    let total: f64 = relative.iter().sum();
+    let mut noise = [0.0; NOISE_RATIOS.len()];
+    for (n, r) in noise.iter_mut().zip(&relative) {
+        *n = r / total;
+    }
+    (top + (total / per_ratio.len() as f64).ln(), noise)
 }
 
 #[cfg(test)]
@@ -642,110 +742,167 @@ mod tests {
         }
     }
 
-    /// Every candidate reads the plan through every point corrected so far, not the latest
-    /// alone: its reading equals the extrapolation of the plan with all of them pinned, and
-    /// the interpretation is the belief's mixture of those readings.
-    #[test]
-    fn readings_pass_through_every_corrected_point() {
-        let candidates = vec![Norm::euclidean(), Norm::velocity()];
-        let mut belief = Belief::new(candidates.clone()).unwrap();
-        let xi = Trajectory::straight_line(&[0.0, 0.2], &[1.0, -0.4], 9).unwrap();
-        let first = Correction::new(2, vec![0.6, 0.9]);
-        let plan = belief
-            .interpret(&xi, std::slice::from_ref(&first), Goal::Fixed)
-            .unwrap();
-        // The robot replans elsewhere; the person corrects waypoint 6, then 2 again.
-        let replanned = Trajectory::straight_line(&[0.0, 0.2], &[1.0, -0.4], 9).unwrap();
-        let second = Correction::new(6, vec![0.1, 0.5]);
-        let mixed = belief
-            .interpret(&replanned, std::slice::from_ref(&second), Goal::Fixed)
-            .unwrap();
-        let p = belief.probabilities();
-        let both = [first.clone(), second.clone()];
-        for (k, norm) in candidates.iter().enumerate() {
-            let expected = extrapolate(&replanned, &both, norm, Goal::Fixed).unwrap();
-            let got = belief
-                .reading(k, &replanned, std::slice::from_ref(&second), Goal::Fixed)
-                .unwrap();
-            close(&got, &expected);
-            assert_eq!(got.waypoint(2), first.q.as_slice(), "{norm}");
-            assert_eq!(got.waypoint(6), second.q.as_slice(), "{norm}");
-        }
-        for t in 0..9 {
-            for j in 0..2 {
-                let expected: f64 = candidates
-                    .iter()
-                    .zip(&p)
-                    .map(|(norm, p)| {
-                        p * extrapolate(&replanned, &both, norm, Goal::Fixed)
-                            .unwrap()
-                            .waypoint(t)[j]
-                    })
-                    .sum();
-                let got = mixed.waypoint(t)[j];
-                assert!(
-                    (got - expected).abs() < 1e-15,
-                    "({t}, {j}): {got} vs {expected}"
-                );
+    /// K of `norm` at length `n` with a fixed goal, by dense inversion (independent of the
+    /// banded and kernel forms the belief uses).
+    fn dense_k(norm: &Norm, n: usize) -> DMatrix<f64> {
+        let free: Vec<usize> = (1..n - 1).collect();
+        let pick = |m: &DMatrix<f64>, r: &[usize], c: &[usize]| {
+            DMatrix::from_fn(r.len(), c.len(), |i, j| m[(r[i], c[j])])
+        };
+        let k_free = match norm.dense(n).unwrap() {
+            DenseForm::Metric(a) => pick(&a, &free, &free).try_inverse().unwrap(),
+            DenseForm::Kernel(g) => {
+                let ends = [0, n - 1];
+                let g_fe = pick(&g, &free, &ends);
+                pick(&g, &free, &free)
+                    - &g_fe * pick(&g, &ends, &ends).try_inverse().unwrap() * g_fe.transpose()
+            }
+        };
+        let mut k = DMatrix::zeros(n, n);
+        for (a, &i) in free.iter().enumerate() {
+            for (b, &j) in free.iter().enumerate() {
+                k[(i, j)] = k_free[(a, b)];
             }
         }
-        // Waypoint 2 corrected again: its latest configuration replaces the first.
-        let again = Correction::new(2, vec![0.3, 0.3]);
-        belief
-            .interpret(&plan, std::slice::from_ref(&again), Goal::Fixed)
+        k
+    }
+
+    /// Every candidate's reading is its posterior mean with the earlier corrections seen
+    /// through the noise its evidence found and the latest met exactly: checked against a
+    /// dense Gaussian-process computation written here, noise weights included.
+    #[test]
+    fn readings_are_the_posterior_mean_with_earlier_points_noisy() {
+        let candidates = vec![Norm::euclidean(), Norm::velocity(), Norm::rbf(2.0).unwrap()];
+        let mut belief = Belief::new(candidates.clone()).unwrap();
+        let n = 11;
+        let xi = Trajectory::straight_line(&[0.0, 0.2], &[1.0, -0.4], n).unwrap();
+        // Deviations of one sign and shape (0.3-0.4, 0.4-0.55 rad): within the bound for all
+        // three candidates, so each reading is the full posterior mean.
+        let given = [
+            Correction::new(3, vec![0.6, 0.42]),
+            Correction::new(7, vec![1.05, 0.28]),
+            Correction::new(5, vec![0.9, 0.45]),
+        ];
+        let mut plan = xi.clone();
+        for c in &given[..2] {
+            plan = belief
+                .interpret(&plan, std::slice::from_ref(c), Goal::Fixed)
+                .unwrap();
+        }
+        // The robot replans elsewhere; the person corrects waypoint 5.
+        let replanned = Trajectory::straight_line(&[0.0, 0.2], &[1.0, -0.4], n).unwrap();
+        let mixed = belief
+            .interpret(&replanned, &given[2..], Goal::Fixed)
             .unwrap();
-        let got = belief
-            .reading(1, &plan, std::slice::from_ref(&again), Goal::Fixed)
-            .unwrap();
-        let expected = extrapolate(
-            &plan,
-            &[second.clone(), again.clone()],
-            &Norm::velocity(),
-            Goal::Fixed,
-        )
-        .unwrap();
-        close(&got, &expected);
-        assert_eq!(got.waypoint(2), again.q.as_slice());
+        let p = belief.probabilities();
+        let mut expected_mixture = DMatrix::<f64>::zeros(n, 2);
+        for (k, norm) in candidates.iter().enumerate() {
+            let kk = dense_k(norm, n);
+            let scale = (1..n - 1).map(|i| kk[(i, i)]).sum::<f64>() / (n - 2) as f64;
+            let s = [3usize, 7, 5];
+            // P(eta | r, k) from the deviations from the first trajectory, every point noisy.
+            let per_eta: Vec<f64> = NOISE_RATIOS
+                .iter()
+                .map(|eta| {
+                    let k_s = DMatrix::from_fn(3, 3, |a, b| {
+                        kk[(s[a], s[b])] / scale + if a == b { *eta } else { 0.0 }
+                    });
+                    let inv = k_s.clone().try_inverse().unwrap();
+                    let q: f64 = (0..2)
+                        .map(|j| {
+                            let r = DVector::from_fn(3, |a, _| given[a].q[j] - xi.waypoint(s[a])[j]);
+                            r.dot(&(&inv * &r))
+                        })
+                        .sum();
+                    (-(k_s.determinant().ln()) - 3.0 * q.ln()).exp()
+                })
+                .collect();
+            let total: f64 = per_eta.iter().sum();
+            for (got, e) in belief.noise()[k].iter().zip(&per_eta) {
+                assert!((got - e / total).abs() < 1e-12, "{norm}: {got} vs {}", e / total);
+            }
+            // The reading of the replanned trajectory: 3 and 7 noisy, 5 exact.
+            let mut expected = DMatrix::<f64>::zeros(n, 2);
+            for (eta, w) in NOISE_RATIOS.iter().zip(&per_eta) {
+                let mut system = DMatrix::from_fn(3, 3, |a, b| kk[(s[a], s[b])]);
+                system[(0, 0)] += eta * scale;
+                system[(1, 1)] += eta * scale;
+                let y = DMatrix::from_fn(3, 2, |a, j| given[a].q[j] - replanned.waypoint(s[a])[j]);
+                let k_ts = DMatrix::from_fn(n, 3, |t, a| kk[(t, s[a])]);
+                expected += k_ts * system.try_inverse().unwrap() * y * (w / total);
+            }
+            let got = belief
+                .reading(k, &replanned, &given[2..], Goal::Fixed)
+                .unwrap();
+            for t in 0..n {
+                for j in 0..2 {
+                    let e = replanned.waypoint(t)[j] + expected[(t, j)];
+                    let g = got.waypoint(t)[j];
+                    assert!((g - e).abs() < 1e-12, "{norm} ({t}, {j}): {g} vs {e}");
+                    expected_mixture[(t, j)] += p[k] * e;
+                }
+            }
+            assert_eq!(got.waypoint(5), given[2].q.as_slice(), "{norm}: latest exact");
+            assert_ne!(got.waypoint(3), given[0].q.as_slice(), "{norm}: earlier noisy");
+        }
+        for t in 0..n {
+            for j in 0..2 {
+                let (g, e) = (mixed.waypoint(t)[j], expected_mixture[(t, j)]);
+                assert!((g - e).abs() < 1e-12, "mixture ({t}, {j}): {g} vs {e}");
+            }
+        }
         let err = belief
-            .reading(2, &plan, std::slice::from_ref(&again), Goal::Fixed)
+            .reading(3, &plan, &given[2..], Goal::Fixed)
             .unwrap_err()
             .to_string();
         assert!(
-            err.contains("index into the belief's 2 candidates) is 2"),
+            err.contains("index into the belief's 3 candidates) is 3"),
             "{err}"
         );
     }
 
-    /// A wide kernel that cannot pin nearby points together lets go of the oldest first and
-    /// keeps the latest correction.
+    /// Issue 31's repro: a zero trajectory, earlier corrections 13 -> 0.5, 15 -> 0.3,
+    /// 18 -> 0.8, the latest 19 -> -0.2. Every reading, and so the mixture, stays within the
+    /// superposition bound (the sum of what each correction alone, by the paper's
+    /// extrapolation, moves a waypoint); before it the mixture reached 2.51 rad at waypoint 7,
+    /// which nobody corrected, and rbf:5's reading 35.4.
     #[test]
-    fn a_wide_kernel_lets_go_of_the_oldest_points_it_cannot_pin() {
-        let wide = Norm::rbf(5.0).unwrap();
-        let mut belief = Belief::new(vec![wide.clone()]).unwrap();
+    fn readings_stay_within_what_the_corrections_justify() {
+        let mut belief = Belief::new(default_candidates()).unwrap();
         let xi = line(21, 1);
-        let corrections = [
-            Correction::new(2, vec![0.2]),
-            Correction::new(10, vec![0.5]),
-            Correction::new(11, vec![0.55]),
-            Correction::new(12, vec![0.6]),
-            Correction::new(13, vec![0.6]),
-        ];
-        for c in &corrections {
+        let given = [(13, 0.5), (15, 0.3), (18, 0.8), (19, -0.2)];
+        for (t, q) in &given[..3] {
             belief
-                .interpret(&xi, std::slice::from_ref(c), Goal::Fixed)
+                .interpret(&xi, &[Correction::new(*t, vec![*q])], Goal::Fixed)
                 .unwrap();
         }
-        // The premise: all five together are refused as ill-conditioned, the last four are not.
-        assert!(matches!(
-            extrapolate(&xi, &corrections, &wide, Goal::Fixed),
-            Err(Error::IllConditionedKernel { .. })
-        ));
-        let kept = extrapolate(&xi, &corrections[1..], &wide, Goal::Fixed).unwrap();
-        let got = belief
-            .reading(0, &xi, &corrections[4..], Goal::Fixed)
-            .unwrap();
-        close(&got, &kept);
-        assert_eq!(got.waypoint(13), &[0.6]);
+        let latest = [Correction::new(19, vec![-0.2])];
+        let mixed = belief.interpret(&xi, &latest, Goal::Fixed).unwrap();
+        // The bound, from propagation written out: sum over corrections of |change| |p_s(t)|.
+        let bound = |norm: &Norm, t: usize| -> f64 {
+            let sum: f64 = given
+                .iter()
+                .map(|(s, q)| {
+                    q.abs() * crate::extrapolate::propagation(norm, 21, *s, Goal::Fixed).unwrap()[t].abs()
+                })
+                .sum();
+            sum.max(0.2 * crate::extrapolate::propagation(norm, 21, 19, Goal::Fixed).unwrap()[t].abs())
+        };
+        let p = belief.probabilities();
+        for t in 0..21 {
+            let mut mixture_bound = 0.0;
+            for (k, norm) in default_candidates().iter().enumerate() {
+                let read = belief.reading(k, &xi, &latest, Goal::Fixed).unwrap();
+                let v = read.waypoint(t)[0];
+                let b = bound(norm, t);
+                assert!(v.abs() <= b * (1.0 + 1e-12), "{norm} at {t}: {v} (bound {b})");
+                assert_eq!(read.waypoint(19), &[-0.2]);
+                mixture_bound += p[k] * b;
+            }
+            let v = mixed.waypoint(t)[0];
+            assert!(v.abs() <= mixture_bound * (1.0 + 1e-12), "mixture at {t}: {v} vs {mixture_bound}");
+        }
+        assert!(mixed.waypoint(7)[0].abs() < 0.5, "{}", mixed.waypoint(7)[0]);
     }
 
     #[test]

@@ -41,6 +41,7 @@ mod interpretation;
 mod learner;
 mod names;
 pub mod norm;
+mod prior;
 mod trajectory;
 
 pub use belief::{Belief, default_candidates};

@@ -94,6 +94,12 @@ impl FiniteDifference {
         self.diagonals().get(gap).copied().unwrap_or(0.0)
     }
 
+    /// A[i, i + d], the same on every row (zero ghost points): what a band factor of any
+    /// principal block of consecutive waypoints is built from.
+    pub(crate) fn band_entry(&self, d: usize) -> f64 {
+        self.entry(d)
+    }
+
     /// D_k for `n` waypoints: (n + k) x n, one row per k-th difference of the zero-padded
     /// trajectory.
     pub fn difference_matrix(&self, n: usize) -> DMatrix<f64> {

@@ -28,6 +28,8 @@ pub use finite_difference::FiniteDifference;
 pub use rbf::Rbf;
 pub use rbf_fraction::RbfFraction;
 
+pub(crate) use kernel_solve::Kernel;
+
 use crate::constraints::Constraints;
 use crate::error::{Error, Result};
 use crate::names;
