@@ -245,7 +245,11 @@ mod tests {
             };
             let dense = DMatrix::from_fn(m, m, |i, j| {
                 let (hi, lo) = if i >= j { (i, j) } else { (j, i) };
-                if hi - lo <= B { entry(hi, hi - lo) } else { 0.0 }
+                if hi - lo <= B {
+                    entry(hi, hi - lo)
+                } else {
+                    0.0
+                }
             });
             let reference = dense.try_inverse().unwrap();
             let got = BandCholesky::<T>::factor::<B>(m, entry)
@@ -253,7 +257,10 @@ mod tests {
                 .inverse_diagonal::<B>();
             for i in 0..m {
                 let (g, e) = (got[i].to_f64(), reference[(i, i)]);
-                assert!((g - e).abs() < 1e-14 * e.abs(), "B = {B}, m = {m}, row {i}: {g} vs {e}");
+                assert!(
+                    (g - e).abs() < 1e-14 * e.abs(),
+                    "B = {B}, m = {m}, row {i}: {g} vs {e}"
+                );
             }
         }
     }

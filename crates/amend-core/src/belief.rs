@@ -136,7 +136,8 @@ impl PartialEq for Seen {
     }
 }
 
-const UNIFORM_NOISE: [f64; NOISE_RATIOS.len()] = [1.0 / NOISE_RATIOS.len() as f64; NOISE_RATIOS.len()];
+const UNIFORM_NOISE: [f64; NOISE_RATIOS.len()] =
+    [1.0 / NOISE_RATIOS.len() as f64; NOISE_RATIOS.len()];
 
 impl Belief {
     /// A uniform belief over `candidates` (at least one, none twice).
@@ -317,6 +318,11 @@ impl Belief {
             order.retain(|&i| i != c.index);
             order.push(c.index);
         }
+        let mut seen = seen;
+        let indices: Vec<usize> = points.keys().copied().collect();
+        for prior in &mut seen.priors {
+            prior.remember(&indices);
+        }
         let (log_evidence, noise): (Vec<f64>, Vec<_>) = seen
             .priors
             .iter()
@@ -324,13 +330,21 @@ impl Belief {
             .unzip();
         // Read before anything is kept: a reading refused leaves the belief as it was.
         let earlier = earlier_points(&order, &points, corrections);
+        let mean = prior_mean(&seen.reference, xi, goal)?;
         let predictions = self
             .candidates
             .iter()
             .zip(&seen.priors)
             .zip(&noise)
             .map(|((norm, prior), noise)| {
-                read_through(norm, Some((prior, noise)), xi, &earlier, corrections, goal)
+                read_through(
+                    norm,
+                    Some((prior, noise)),
+                    &mean,
+                    &earlier,
+                    corrections,
+                    goal,
+                )
             })
             .collect::<Result<Vec<_>>>()?;
 
@@ -383,8 +397,18 @@ impl Belief {
             });
         };
         let earlier = earlier_points(&self.order, &self.points, latest);
-        let prior = self.seen.as_ref().map(|seen| (&seen.priors[k], &self.noise[k]));
-        read_through(norm, prior, xi, &earlier, latest, goal)
+        let Some(seen) = &self.seen else {
+            return read_through(norm, None, xi, &earlier, latest, goal);
+        };
+        let mean = prior_mean(&seen.reference, xi, goal)?;
+        read_through(
+            norm,
+            Some((&seen.priors[k], &self.noise[k])),
+            &mean,
+            &earlier,
+            latest,
+            goal,
+        )
     }
 
     /// P(eta | corrections, k) for every candidate over [`NOISE_RATIOS`]: how noisy the
@@ -408,6 +432,40 @@ fn earlier_points(
         .collect()
 }
 
+/// The prior mean of the intended trajectory when the robot plans `xi`: the reference (the
+/// deviation field is measured from it, whatever the robot planned since), moved to `xi`'s
+/// start (and fixed goal) along a straight blend should those differ from the reference's, so
+/// that a reading keeps the current plan's ends.
+fn prior_mean(reference: &Trajectory, xi: &Trajectory, goal: Goal) -> Result<Trajectory> {
+    let dof = xi.dof();
+    let start: Vec<f64> = (0..dof)
+        .map(|j| xi.start()[j] - reference.start()[j])
+        .collect();
+    let end: Vec<f64> = match goal {
+        Goal::Fixed => (0..dof)
+            .map(|j| xi.goal()[j] - reference.goal()[j])
+            .collect(),
+        Goal::Free => start.clone(),
+    };
+    if start.iter().chain(&end).all(|&d| d == 0.0) {
+        return Ok(reference.clone());
+    }
+    let last = xi.last_index() as f64;
+    let mut values = reference.as_flat().to_vec();
+    for (t, row) in values.chunks_exact_mut(dof).enumerate() {
+        let s = t as f64 / last;
+        for ((v, a), b) in row.iter_mut().zip(&start).zip(&end) {
+            *v += (1.0 - s) * a + s * b;
+        }
+    }
+    let mut mean = Trajectory::from_flat(xi.len(), dof, values)?;
+    mean.set_waypoint(0, xi.start())?;
+    if goal == Goal::Fixed {
+        mean.set_waypoint(xi.last_index(), xi.goal())?;
+    }
+    Ok(mean)
+}
+
 /// Whether `a` and `b` are one inner product at length `n`: a width in percent is a width in
 /// waypoints once n is known; a custom matrix is compared entry by entry.
 fn same_norm_at(a: &Norm, b: &Norm, n: usize) -> Result<bool> {
@@ -426,28 +484,28 @@ fn same_norm_at(a: &Norm, b: &Norm, n: usize) -> Result<bool> {
     // through its inverse.
     let close = |x: &DMatrix<f64>, y: &DMatrix<f64>| (x - y).abs().max() <= 1e-12 * x.abs().max();
     Ok(match (a.dense(n)?, b.dense(n)?) {
-        (DenseForm::Metric(x), DenseForm::Metric(y)) | (DenseForm::Kernel(x), DenseForm::Kernel(y)) => {
-            close(&x, &y)
-        }
-        (DenseForm::Metric(m), DenseForm::Kernel(g)) | (DenseForm::Kernel(g), DenseForm::Metric(m)) => {
+        (DenseForm::Metric(x), DenseForm::Metric(y))
+        | (DenseForm::Kernel(x), DenseForm::Kernel(y)) => close(&x, &y),
+        (DenseForm::Metric(m), DenseForm::Kernel(g))
+        | (DenseForm::Kernel(g), DenseForm::Metric(m)) => {
             m.try_inverse().is_some_and(|inverse| close(&inverse, &g))
         }
     })
 }
 
-/// Candidate `norm`'s reading of `xi`: the posterior mean of the intended trajectory under its
-/// prior given the corrected points, the `latest` ones met exactly and the `earlier` ones
-/// (oldest first) seen through the noise the evidence found, eta weighted by `prior`'s
-/// P(eta | corrections); see the module's documentation. A reading must stay within the
-/// superposition bound: no joint of any waypoint moves farther than the sum of what each of
-/// these corrections, extrapolated alone by this norm (the paper's reading), moves it, or than
-/// the latest corrections' own extrapolation does. One that does not lets go of the oldest
-/// earlier points until it is within it; the latest alone always is. Without a prior yet (no
-/// evidence), the latest alone.
+/// Candidate `norm`'s reading when the robot plans `xi`: the posterior mean of the intended
+/// trajectory under its prior, centred on `mean` ([`prior_mean`]), given the corrected
+/// points, the `latest` ones met exactly and the `earlier` ones seen through the noise the
+/// evidence found (eta weighted by P(eta | corrections, k)); see the module's documentation.
+/// It is then held within the hull bound: no joint of any waypoint departs from `mean`
+/// farther than the largest departure any of these corrections asks of that joint, or than
+/// the latest corrections' own extrapolation (the paper's reading) makes; a departure beyond it
+/// is cut to it. Should the system of the corrected points not factor, the oldest earlier
+/// points are let go until it does. Without a prior yet (no evidence), the latest alone.
 fn read_through(
     norm: &Norm,
     prior: Option<(&Prior, &[f64; NOISE_RATIOS.len()])>,
-    xi: &Trajectory,
+    mean: &Trajectory,
     earlier: &[Correction],
     latest: &[Correction],
     goal: Goal,
@@ -458,54 +516,69 @@ fn read_through(
         }
         Ok(read)
     };
-    let alone = pin(extrapolate(xi, latest, norm, goal)?)?;
+    let alone = match prior {
+        // The paper's extrapolation of one correction is the prior's posterior mean given it
+        // alone: from the column the belief already holds.
+        Some((prior, noise)) if latest.len() == 1 => {
+            posterior_mean(prior, noise, mean, &[], latest)?
+                .map(pin)
+                .transpose()?
+        }
+        _ => None,
+    };
+    let alone = match alone {
+        Some(alone) => alone,
+        None => pin(extrapolate(mean, latest, norm, goal)?)?,
+    };
     let Some((prior, noise)) = prior.filter(|_| !earlier.is_empty()) else {
         return Ok(alone);
     };
-    let bound = superposition_bound(norm, xi, earlier, &alone, latest, goal)?;
-    let within = |read: &Trajectory| {
-        read.as_flat()
-            .iter()
-            .zip(xi.as_flat())
-            .zip(bound.as_flat())
-            .all(|((r, x), b)| (r - x).abs() <= b * (1.0 + 1e-12) + f64::EPSILON * x.abs())
-    };
+    let bound = hull_bound(mean, earlier.iter().chain(latest), &alone);
     for first in 0..earlier.len() {
-        if let Some(read) = posterior_mean(prior, noise, xi, &earlier[first..], latest)? {
-            let read = pin(read)?;
-            if within(&read) {
-                return Ok(read);
-            }
+        if let Some(read) = posterior_mean(prior, noise, mean, &earlier[first..], latest)? {
+            return pin(clip(read, mean, &bound)?);
         }
     }
     Ok(alone)
 }
 
-/// The bound of [`read_through`], per waypoint and joint (a trajectory of magnitudes):
-/// max(sum_s |q_s - xi_s| |p_s(t)|, |alone(t) - xi(t)|), p_s the norm's propagation of a unit
-/// correction at s alone, over every corrected point s.
-fn superposition_bound(
-    norm: &Norm,
-    xi: &Trajectory,
-    earlier: &[Correction],
+/// Per joint, the largest departure from `mean` that `corrections` ask for, or that `alone`
+/// (the latest corrections' own extrapolation) makes at any waypoint.
+fn hull_bound<'a>(
+    mean: &Trajectory,
+    corrections: impl Iterator<Item = &'a Correction>,
     alone: &Trajectory,
-    latest: &[Correction],
-    goal: Goal,
-) -> Result<Trajectory> {
-    let dof = xi.dof();
-    let mut bound = vec![0.0; xi.as_flat().len()];
-    for c in earlier.iter().chain(latest) {
-        let spread = crate::extrapolate::propagation(norm, xi.len(), c.index, goal)?;
-        for (t, p) in spread.iter().enumerate() {
-            for j in 0..dof {
-                bound[t * dof + j] += (c.q[j] - xi.waypoint(c.index)[j]).abs() * p.abs();
-            }
+) -> Vec<f64> {
+    let mut bound = vec![0.0f64; mean.dof()];
+    for c in corrections {
+        for (b, (q, m)) in bound.iter_mut().zip(c.q.iter().zip(mean.waypoint(c.index))) {
+            *b = b.max((q - m).abs());
         }
     }
-    for ((b, a), x) in bound.iter_mut().zip(alone.as_flat()).zip(xi.as_flat()) {
-        *b = b.max((a - x).abs());
+    for t in 0..mean.len() {
+        for (b, (a, m)) in bound
+            .iter_mut()
+            .zip(alone.waypoint(t).iter().zip(mean.waypoint(t)))
+        {
+            *b = b.max((a - m).abs());
+        }
     }
-    Trajectory::from_flat(xi.len(), dof, bound)
+    bound
+}
+
+/// `read` with every joint's departure from `mean` cut to within `bound`.
+fn clip(read: Trajectory, mean: &Trajectory, bound: &[f64]) -> Result<Trajectory> {
+    let dof = mean.dof();
+    let mut values = read.as_flat().to_vec();
+    for (row, m) in values
+        .chunks_exact_mut(dof)
+        .zip(mean.as_flat().chunks_exact(dof))
+    {
+        for ((v, m), b) in row.iter_mut().zip(m).zip(bound) {
+            *v = m + (*v - m).clamp(-b, *b);
+        }
+    }
+    Trajectory::from_flat(mean.len(), dof, values)
 }
 
 /// xi + sum_eta P(eta) K[:, S] (K[S, S] + eta scale N)^{-1} (q_S - xi_S), N = 1 on the
@@ -539,12 +612,16 @@ fn posterior_mean(
         weights += cholesky.solve(&change) * p;
     }
     let deviation = k_s * weights;
-    let mut read = xi.clone();
-    for t in 0..xi.len() {
-        let q: Vec<f64> = (0..dof).map(|j| xi.waypoint(t)[j] + deviation[(t, j)]).collect();
-        read.set_waypoint(t, &q)?;
+    let mut values = xi.as_flat().to_vec();
+    for (t, row) in values.chunks_exact_mut(dof).enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v += deviation[(t, j)];
+        }
     }
-    Ok(read.as_flat().iter().all(|v| v.is_finite()).then_some(read))
+    if !values.iter().all(|v| v.is_finite()) {
+        return Ok(None);
+    }
+    Trajectory::from_flat(xi.len(), dof, values).map(Some)
 }
 
 /// log p(r | k) up to a constant shared by all candidates, for the deviations of `points` from
@@ -776,8 +853,8 @@ mod tests {
         let mut belief = Belief::new(candidates.clone()).unwrap();
         let n = 11;
         let xi = Trajectory::straight_line(&[0.0, 0.2], &[1.0, -0.4], n).unwrap();
-        // Deviations of one sign and shape (0.3-0.4, 0.4-0.55 rad): within the bound for all
-        // three candidates, so each reading is the full posterior mean.
+        // Deviations of one sign and shape (0.3-0.4, 0.4-0.55 rad); rbf:2 overshoots the
+        // largest of them between 5 and 7 and is cut there.
         let given = [
             Correction::new(3, vec![0.6, 0.42]),
             Correction::new(7, vec![1.05, 0.28]),
@@ -810,7 +887,8 @@ mod tests {
                     let inv = k_s.clone().try_inverse().unwrap();
                     let q: f64 = (0..2)
                         .map(|j| {
-                            let r = DVector::from_fn(3, |a, _| given[a].q[j] - xi.waypoint(s[a])[j]);
+                            let r =
+                                DVector::from_fn(3, |a, _| given[a].q[j] - xi.waypoint(s[a])[j]);
                             r.dot(&(&inv * &r))
                         })
                         .sum();
@@ -819,7 +897,11 @@ mod tests {
                 .collect();
             let total: f64 = per_eta.iter().sum();
             for (got, e) in belief.noise()[k].iter().zip(&per_eta) {
-                assert!((got - e / total).abs() < 1e-12, "{norm}: {got} vs {}", e / total);
+                assert!(
+                    (got - e / total).abs() < 1e-12,
+                    "{norm}: {got} vs {}",
+                    e / total
+                );
             }
             // The reading of the replanned trajectory: 3 and 7 noisy, 5 exact.
             let mut expected = DMatrix::<f64>::zeros(n, 2);
@@ -831,19 +913,40 @@ mod tests {
                 let k_ts = DMatrix::from_fn(n, 3, |t, a| kk[(t, s[a])]);
                 expected += k_ts * system.try_inverse().unwrap() * y * (w / total);
             }
+            // Held within the hull: per joint, the largest change a correction asks, or the
+            // latest correction's own extrapolation makes.
+            let alone = extrapolate(&replanned, &given[2..], norm, Goal::Fixed).unwrap();
+            let hull: Vec<f64> = (0..2)
+                .map(|j| {
+                    let asked = given
+                        .iter()
+                        .map(|c| (c.q[j] - replanned.waypoint(c.index)[j]).abs());
+                    let made =
+                        (0..n).map(|t| (alone.waypoint(t)[j] - replanned.waypoint(t)[j]).abs());
+                    asked.chain(made).fold(0.0, f64::max)
+                })
+                .collect();
             let got = belief
                 .reading(k, &replanned, &given[2..], Goal::Fixed)
                 .unwrap();
             for t in 0..n {
                 for j in 0..2 {
-                    let e = replanned.waypoint(t)[j] + expected[(t, j)];
+                    let e = replanned.waypoint(t)[j] + expected[(t, j)].clamp(-hull[j], hull[j]);
                     let g = got.waypoint(t)[j];
                     assert!((g - e).abs() < 1e-12, "{norm} ({t}, {j}): {g} vs {e}");
                     expected_mixture[(t, j)] += p[k] * e;
                 }
             }
-            assert_eq!(got.waypoint(5), given[2].q.as_slice(), "{norm}: latest exact");
-            assert_ne!(got.waypoint(3), given[0].q.as_slice(), "{norm}: earlier noisy");
+            assert_eq!(
+                got.waypoint(5),
+                given[2].q.as_slice(),
+                "{norm}: latest exact"
+            );
+            assert_ne!(
+                got.waypoint(3),
+                given[0].q.as_slice(),
+                "{norm}: earlier noisy"
+            );
         }
         for t in 0..n {
             for j in 0..2 {
@@ -863,44 +966,40 @@ mod tests {
 
     /// Issue 31's repro: a zero trajectory, earlier corrections 13 -> 0.5, 15 -> 0.3,
     /// 18 -> 0.8, the latest 19 -> -0.2. Every reading, and so the mixture, stays within the
-    /// superposition bound (the sum of what each correction alone, by the paper's
-    /// extrapolation, moves a waypoint); before it the mixture reached 2.51 rad at waypoint 7,
-    /// which nobody corrected, and rbf:5's reading 35.4.
+    /// hull bound: no waypoint moves farther than the largest change a correction asks (0.8),
+    /// or than the latest correction's own extrapolation moves it. Before the noisy readings
+    /// and the bound, the mixture reached 2.51 rad at waypoint 7, which nobody corrected, and
+    /// rbf:5's reading 35.4.
     #[test]
     fn readings_stay_within_what_the_corrections_justify() {
         let mut belief = Belief::new(default_candidates()).unwrap();
         let xi = line(21, 1);
-        let given = [(13, 0.5), (15, 0.3), (18, 0.8), (19, -0.2)];
-        for (t, q) in &given[..3] {
+        for (t, q) in [(13, 0.5), (15, 0.3), (18, 0.8)] {
             belief
-                .interpret(&xi, &[Correction::new(*t, vec![*q])], Goal::Fixed)
+                .interpret(&xi, &[Correction::new(t, vec![q])], Goal::Fixed)
                 .unwrap();
         }
         let latest = [Correction::new(19, vec![-0.2])];
         let mixed = belief.interpret(&xi, &latest, Goal::Fixed).unwrap();
-        // The bound, from propagation written out: sum over corrections of |change| |p_s(t)|.
-        let bound = |norm: &Norm, t: usize| -> f64 {
-            let sum: f64 = given
-                .iter()
-                .map(|(s, q)| {
-                    q.abs() * crate::extrapolate::propagation(norm, 21, *s, Goal::Fixed).unwrap()[t].abs()
-                })
-                .sum();
-            sum.max(0.2 * crate::extrapolate::propagation(norm, 21, 19, Goal::Fixed).unwrap()[t].abs())
-        };
-        let p = belief.probabilities();
-        for t in 0..21 {
-            let mut mixture_bound = 0.0;
-            for (k, norm) in default_candidates().iter().enumerate() {
-                let read = belief.reading(k, &xi, &latest, Goal::Fixed).unwrap();
+        let mut widest = 0.0f64;
+        for (k, norm) in default_candidates().iter().enumerate() {
+            let alone = extrapolate(&xi, &latest, norm, Goal::Fixed).unwrap();
+            let hull = alone.waypoints().map(|q| q[0].abs()).fold(0.8f64, f64::max);
+            widest = widest.max(hull);
+            let read = belief.reading(k, &xi, &latest, Goal::Fixed).unwrap();
+            for t in 0..21 {
                 let v = read.waypoint(t)[0];
-                let b = bound(norm, t);
-                assert!(v.abs() <= b * (1.0 + 1e-12), "{norm} at {t}: {v} (bound {b})");
-                assert_eq!(read.waypoint(19), &[-0.2]);
-                mixture_bound += p[k] * b;
+                assert!(v.abs() <= hull, "{norm} at {t}: {v} (bound {hull})");
             }
+            assert_eq!(read.waypoint(19), &[-0.2]);
+        }
+        assert!(
+            widest < 0.81,
+            "the latest's own extrapolation stays small: {widest}"
+        );
+        for t in 0..21 {
             let v = mixed.waypoint(t)[0];
-            assert!(v.abs() <= mixture_bound * (1.0 + 1e-12), "mixture at {t}: {v} vs {mixture_bound}");
+            assert!(v.abs() <= widest * (1.0 + 1e-12), "mixture at {t}: {v}");
         }
         assert!(mixed.waypoint(7)[0].abs() < 0.5, "{}", mixed.waypoint(7)[0]);
     }

@@ -14,6 +14,8 @@
 //!
 //! So a belief at n = 2,000 costs what its corrections cost, not n^3 (`amend bench adaptive`).
 
+use std::collections::BTreeMap;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::banded::{BandCholesky, Real};
@@ -31,6 +33,9 @@ pub(crate) struct Prior {
     form: Form,
     /// mean(diag K[F, F]), the scale the belief measures K in.
     scale: f64,
+    /// Columns of K already computed ([`Prior::remember`]): a belief asks for the same
+    /// corrected waypoints at every later correction.
+    known: BTreeMap<usize, Vec<f64>>,
 }
 
 #[derive(Debug, Clone)]
@@ -107,9 +112,8 @@ impl Prior {
                     }
                     _ => unreachable!(),
                 };
-                let g_ee = DMatrix::from_fn(ends.len(), ends.len(), |a, b| {
-                    g.entry(ends[a], ends[b])
-                });
+                let g_ee =
+                    DMatrix::from_fn(ends.len(), ends.len(), |a, b| g.entry(ends[a], ends[b]));
                 let g_ee_inverse = g_ee
                     .cholesky()
                     .ok_or_else(|| singular(0, f64::NAN))?
@@ -136,6 +140,7 @@ impl Prior {
             free,
             form,
             scale: 1.0,
+            known: BTreeMap::new(),
         };
         let variances = prior.variances();
         prior.scale = variances.iter().sum::<f64>() / variances.len().max(1) as f64;
@@ -178,6 +183,17 @@ impl Prior {
         }
     }
 
+    /// Computes and keeps the columns of `cols` not yet known.
+    pub fn remember(&mut self, cols: &[usize]) {
+        for &c in cols {
+            if !self.known.contains_key(&c) {
+                let mut column = vec![0.0; self.n];
+                self.column_into(c, &mut column);
+                self.known.insert(c, column);
+            }
+        }
+    }
+
     /// K[:, cols] (n x cols.len()), every column a free waypoint's.
     pub fn columns(&self, cols: &[usize]) -> DMatrix<f64> {
         debug_assert!(cols.iter().all(|&c| self.is_free(c)));
@@ -185,6 +201,17 @@ impl Prior {
         let mut out = DMatrix::zeros(n, cols.len());
         for (k, &c) in cols.iter().enumerate() {
             let column = &mut out.as_mut_slice()[k * n..(k + 1) * n];
+            match self.known.get(&c) {
+                Some(known) => column.copy_from_slice(known),
+                None => self.column_into(c, column),
+            }
+        }
+        out
+    }
+
+    /// K[:, c] into `column` (zeros on entry).
+    fn column_into(&self, c: usize, column: &mut [f64]) {
+        {
             match &self.form {
                 Form::Identity => column[c] = 1.0,
                 Form::Velocity(f) => band_column::<_, 1>(f, c, column),
@@ -216,9 +243,7 @@ impl Prior {
                 }
             }
         }
-        out
     }
-
 }
 
 /// Column c of (A[F, F])^{-1} placed at waypoints 1..=free of `out`.

@@ -18,6 +18,7 @@ pub mod runner;
 mod seeds;
 pub mod sweep;
 pub mod task;
+pub mod toy_world;
 pub mod user;
 
 pub use amend_learn::{Reference, Task, metrics};

@@ -22,6 +22,7 @@ pub mod step;
 pub mod studio;
 pub mod study;
 pub mod timed;
+pub mod toy_world;
 
 use std::io::Write;
 

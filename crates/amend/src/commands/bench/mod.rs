@@ -1,5 +1,6 @@
 //! `amend bench ...`: this machine's numbers, each against a baseline measured in the same run.
 
+pub mod adaptive;
 pub mod extrapolate;
 pub mod kinematics;
 pub mod plan;
@@ -14,6 +15,7 @@ use serde::Serialize;
 /// under load has a harness of its own: `cargo run --release -p amend-bench -- studio`.
 #[derive(Debug, clap::Subcommand)]
 pub enum Bench {
+    Adaptive(adaptive::Args),
     Extrapolate(extrapolate::Args),
     Kinematics(kinematics::Args),
     Plan(plan::Args),
@@ -23,6 +25,7 @@ pub enum Bench {
 /// Runs the chosen benchmark.
 pub fn run(bench: Bench) -> Result<()> {
     match bench {
+        Bench::Adaptive(args) => adaptive::run(args),
         Bench::Extrapolate(args) => extrapolate::run(args),
         Bench::Kinematics(args) => kinematics::run(args),
         Bench::Plan(args) => plan::run(args),
