@@ -30,12 +30,20 @@
 //! xibar_k: the posterior mean of the intended trajectory, the Bayes choice under squared
 //! error; it meets every constraint because each xibar_k does and the weights sum to 1, and it
 //! moves smoothly as the evidence shifts rather than jumping between norms. Candidate k's
-//! reading xibar_k is its extrapolation of the robot's trajectory through every point
-//! corrected so far (each waypoint at its latest correction), not the latest correction
-//! alone: each of them is a point of xi*, the evidence the belief itself is computed from. A
-//! wide kernel may be unable to pin two nearby points at once (the extrapolation refuses a
-//! kernel system it cannot solve accurately); it then lets go of the earlier points, oldest
-//! first, until it can, and the latest correction is always kept.
+//! reading is its posterior mean under the same model the evidence scores, read back:
+//!
+//! ```text
+//! xibar_k = m + sum_eta P(eta | r, k) K[:, S] (K[S, S] + eta s_K N)^{-1} (q_S - m_S)
+//! ```
+//!
+//! S every waypoint corrected so far, s_K = mean(diag K[F, F]), N = 1 on the earlier points'
+//! diagonal and 0 on the latest correction's (the robot meets the correction just given and
+//! sees the earlier ones through the noise the evidence found), m the reference moved to the
+//! current plan's ends (the deviation field is measured from the reference, so a reading does
+//! not build on adopted readings). Each reading is then held within the hull bound: per joint,
+//! no waypoint departs from m farther than the largest departure a correction asks of that
+//! joint, or than the latest correction's own extrapolation makes; beyond it, it is cut.
+//! The priors are never formed as n x n matrices (`prior.rs`).
 //!
 //! A person may also be asked which of two candidates' readings of a correction they
 //! meant ([`Belief::prefer`]). The answer is a pairwise comparison observed with a stated
@@ -119,6 +127,9 @@ pub struct Belief {
     /// P(eta | corrections, k) over [`NOISE_RATIOS`] for every candidate: how noisy the
     /// corrections look under it, which its reading uses (uniform before any evidence).
     noise: Vec<[f64; NOISE_RATIOS.len()]>,
+    /// The interpretation last returned and each candidate's reading in it: a plan that
+    /// adopted the mixture is read by candidate k as if k's own reading had been adopted.
+    last: Option<Box<(Trajectory, Vec<Trajectory>)>>,
 }
 
 #[derive(Debug, Clone)]
@@ -163,6 +174,7 @@ impl Belief {
             log_evidence: vec![0.0; k],
             log_answers: vec![0.0; k],
             noise: vec![UNIFORM_NOISE; k],
+            last: None,
         })
     }
 
@@ -336,11 +348,13 @@ impl Belief {
             .iter()
             .zip(&seen.priors)
             .zip(&noise)
-            .map(|((norm, prior), noise)| {
+            .enumerate()
+            .map(|(k, ((norm, prior), noise))| {
                 read_through(
                     norm,
                     Some((prior, noise)),
                     &mean,
+                    &self.as_read_by(k, xi)?,
                     &earlier,
                     corrections,
                     goal,
@@ -370,6 +384,7 @@ impl Belief {
         if goal == Goal::Fixed {
             mixed.set_waypoint(xi.last_index(), xi.goal())?;
         }
+        self.last = Some(Box::new((mixed.clone(), predictions)));
         Ok(mixed)
     }
 
@@ -397,18 +412,51 @@ impl Belief {
             });
         };
         let earlier = earlier_points(&self.order, &self.points, latest);
+        let xi = &self.as_read_by(k, xi)?;
         let Some(seen) = &self.seen else {
-            return read_through(norm, None, xi, &earlier, latest, goal);
+            return read_through(norm, None, xi, xi, &earlier, latest, goal);
         };
         let mean = prior_mean(&seen.reference, xi, goal)?;
         read_through(
             norm,
             Some((&seen.priors[k], &self.noise[k])),
             &mean,
+            xi,
             &earlier,
             latest,
             goal,
         )
+    }
+
+    /// The plan as candidate `k` reads it: when the robot adopted the interpretation last
+    /// returned (`xi` is it, to rounding), k's own reading in it, so that the share of the
+    /// mixture that came from the other candidates is not taken for k's; a plan made since
+    /// (the robot replanned) as it is.
+    fn as_read_by(&self, k: usize, xi: &Trajectory) -> Result<Trajectory> {
+        let Some((mixture, readings)) = self.last.as_deref() else {
+            return Ok(xi.clone());
+        };
+        let scale = 1.0 + mixture.as_flat().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if xi.max_abs_diff(mixture) > 1e-12 * scale {
+            return Ok(xi.clone());
+        }
+        let values: Vec<f64> = xi
+            .as_flat()
+            .iter()
+            .zip(readings[k].as_flat().iter().zip(mixture.as_flat()))
+            .map(|(x, (r, m))| x + (r - m))
+            .collect();
+        let mut read = Trajectory::from_flat(xi.len(), xi.dof(), values)?;
+        // The pinned ends are shared by every reading; keep them exact.
+        read.set_waypoint(0, xi.start())?;
+        if self
+            .seen
+            .as_ref()
+            .is_some_and(|seen| seen.goal == Goal::Fixed)
+        {
+            read.set_waypoint(xi.last_index(), xi.goal())?;
+        }
+        Ok(read)
     }
 
     /// P(eta | corrections, k) for every candidate over [`NOISE_RATIOS`]: how noisy the
@@ -493,25 +541,34 @@ fn same_norm_at(a: &Norm, b: &Norm, n: usize) -> Result<bool> {
     })
 }
 
-/// Candidate `norm`'s reading when the robot plans `xi`: the posterior mean of the intended
-/// trajectory under its prior, centred on `mean` ([`prior_mean`]), given the corrected
-/// points, the `latest` ones met exactly and the `earlier` ones seen through the noise the
-/// evidence found (eta weighted by P(eta | corrections, k)); see the module's documentation.
-/// It is then held within the hull bound: no joint of any waypoint departs from `mean`
-/// farther than the largest departure any of these corrections asks of that joint, or than
-/// the latest corrections' own extrapolation (the paper's reading) makes; a departure beyond it
-/// is cut to it. Should the system of the corrected points not factor, the oldest earlier
-/// points are let go until it does. Without a prior yet (no evidence), the latest alone.
+/// Candidate `norm`'s reading when the robot plans `xi` (see the module's documentation):
+///
+/// 1. the belief's estimate of where xi* passes each earlier corrected point: the posterior
+///    mean under the prior centred on `mean` (the reference, [`prior_mean`]) given every
+///    corrected point, the `latest` exact and the `earlier` seen through the noise the
+///    evidence found (eta weighted by P(eta | corrections, k));
+/// 2. `xi` extrapolated through those estimates and the latest corrections, exactly, as the
+///    paper extrapolates (letting go of the oldest earlier points while the kernel system is
+///    too ill-conditioned to pin them all);
+/// 3. held within the hull bound: no joint of any waypoint departs from `xi` farther than the
+///    largest departure any of these points asks of that joint, or than the latest
+///    corrections' own extrapolation makes; a departure beyond it is cut to it.
+///
+/// When the robot has adopted the previous reading, 2 is exactly the posterior mean of step 1
+/// at every waypoint (the extrapolation reproduces what lies in the span of K[:, S]); when it
+/// has replanned, the plan is moved through the belief's estimates of every corrected point,
+/// as the person asked. Without a prior yet (no evidence), the latest alone.
 fn read_through(
     norm: &Norm,
     prior: Option<(&Prior, &[f64; NOISE_RATIOS.len()])>,
     mean: &Trajectory,
+    xi: &Trajectory,
     earlier: &[Correction],
     latest: &[Correction],
     goal: Goal,
 ) -> Result<Trajectory> {
-    let pin = |mut read: Trajectory| -> Result<Trajectory> {
-        for c in latest {
+    let pin = |mut read: Trajectory, pinned: &[Correction]| -> Result<Trajectory> {
+        for c in pinned.iter().chain(latest) {
             read.set_waypoint(c.index, &c.q)?;
         }
         Ok(read)
@@ -519,24 +576,39 @@ fn read_through(
     let alone = match prior {
         // The paper's extrapolation of one correction is the prior's posterior mean given it
         // alone: from the column the belief already holds.
-        Some((prior, noise)) if latest.len() == 1 => {
-            posterior_mean(prior, noise, mean, &[], latest)?
-                .map(pin)
-                .transpose()?
-        }
+        Some((prior, noise)) if latest.len() == 1 => posterior_mean(prior, noise, xi, &[], latest)?
+            .map(|read| pin(read, &[]))
+            .transpose()?,
         _ => None,
     };
     let alone = match alone {
         Some(alone) => alone,
-        None => pin(extrapolate(mean, latest, norm, goal)?)?,
+        None => pin(extrapolate(xi, latest, norm, goal)?, &[])?,
     };
     let Some((prior, noise)) = prior.filter(|_| !earlier.is_empty()) else {
         return Ok(alone);
     };
-    let bound = hull_bound(mean, earlier.iter().chain(latest), &alone);
-    for first in 0..earlier.len() {
-        if let Some(read) = posterior_mean(prior, noise, mean, &earlier[first..], latest)? {
-            return pin(clip(read, mean, &bound)?);
+    let Some(estimate) = posterior_mean(prior, noise, mean, earlier, latest)? else {
+        return Ok(alone);
+    };
+    let denoised: Vec<Correction> = earlier
+        .iter()
+        .map(|c| Correction::new(c.index, estimate.waypoint(c.index).to_vec()))
+        .collect();
+    let bound = hull_bound(xi, denoised.iter().chain(latest), &alone);
+    for first in 0..denoised.len() {
+        let mut pinned = denoised[first..].to_vec();
+        pinned.extend_from_slice(latest);
+        // A metric's K[S, S] is well conditioned (the extrapolation needs no let-go): read it
+        // from the columns the belief holds rather than factor A[F, F] again.
+        if matches!(norm, Norm::FiniteDifference(_) | Norm::Euclidean(_))
+            && let Some(read) = posterior_mean(prior, noise, xi, &[], &pinned)?
+        {
+            return pin(clip(read, xi, &bound)?, &denoised[first..]);
+        }
+        match extrapolate(xi, &pinned, norm, goal) {
+            Err(Error::IllConditionedKernel { .. }) => continue,
+            read => return pin(clip(read?, xi, &bound)?, &denoised[first..]),
         }
     }
     Ok(alone)
@@ -809,14 +881,6 @@ mod tests {
             assert!(err.contains("(0.5, 1)"), "{err}");
         }
         assert_eq!(belief, before);
-    }
-
-    /// Equal to rounding: a reading sets its pinned points exactly, the extrapolation to within
-    /// an ulp or two.
-    fn close(got: &Trajectory, expected: &Trajectory) {
-        for (g, e) in got.as_flat().iter().zip(expected.as_flat()) {
-            assert!((g - e).abs() < 1e-15, "{g} vs {e}");
-        }
     }
 
     /// K of `norm` at length `n` with a fixed goal, by dense inversion (independent of the

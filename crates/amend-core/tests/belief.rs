@@ -169,9 +169,9 @@ fn measure(generating: &Norm, g: usize, intent: Intent) -> (usize, usize, Vec<us
     (firsts[WORLDS / 2], held, firsts)
 }
 
-/// Measured (seeds as here, 19 corrections): median corrections to P >= 0.9 of 4 (euclidean),
-/// 8 (velocity), 11 (acceleration), 9 (rbf:1), 5 (rbf:3), 5 (rbf:5); concentrated at the end
-/// in 40, 36, 34, 40, 40 and 35 of 40 worlds. Asserted with margin: median <= 14, at least 30
+/// Measured (seeds as here, 19 corrections, readings with earlier corrections noisy, 2026-12-22):
+/// median corrections to P >= 0.9 of 4 (euclidean), 7 (velocity), 6 (acceleration), 7 (rbf:1),
+/// 5 (rbf:3), 5 (rbf:5); concentrated at the end in 40, 35, 40, 40, 40 and 40 of 40 worlds. Asserted with margin: median <= 14, at least 30
 /// of 40.
 #[test]
 fn the_belief_concentrates_on_the_norm_whose_process_made_the_intent() {

@@ -147,10 +147,10 @@ fn tables(report: &Report) -> String {
             {
                 out += &format!("| {} |", cell.truth);
                 for r in &cell.ratio {
-                    out += &format!(" {r:.2} |");
+                    out += &format!(" {r:.3} |");
                 }
                 out += &format!(
-                    " {} | {:.2} | {:.2} |\n",
+                    " {} | {:.2} | {:.3} |\n",
                     cell.best_fixed[last], cell.worst_draw[last], cell.oracle_ratio[last]
                 );
             }

@@ -162,7 +162,7 @@ pub fn run(args: Args) -> Result<()> {
             r.dense_prior_baseline
                 .as_ref()
                 .map_or("not timed".into(), |d| format!("{:.3}", d.median_ns / 1e6)),
-            r.speedup.map_or("-".into(), |s| format!("{s:.0}x")),
+            r.speedup.map_or("-".into(), |s| format!("{s:.1}x")),
         ));
     }
     crate::commands::print_all(&text)
