@@ -33,10 +33,21 @@ class Gradient(Learner):
 
 
 class Kalman(Learner):
-    """A Gaussian belief over w, updated by a Kalman filter (Losey and O'Malley 2018)."""
+    """A Gaussian belief over w, updated by a Kalman filter (Losey and O'Malley 2018): prior
+    covariance ``prior`` I, observation noise ``noise`` I, process noise ``drift`` I per
+    correction (defaults 1, 1, 0; the learner's name then reads ``kalman:prior=P,noise=R,drift=Q``
+    with the non-default ones)."""
 
-    def __new__(cls, beta: float, weights=None, drift: float = 0.0):
-        return super().__new__(cls, f"kalman:{float(drift)!r}", beta, weights)
+    def __new__(
+        cls,
+        beta: float,
+        weights=None,
+        drift: float = 0.0,
+        prior: float = 1.0,
+        noise: float = 1.0,
+    ):
+        settings = f"prior={float(prior)!r},noise={float(noise)!r},drift={float(drift)!r}"
+        return super().__new__(cls, f"kalman:{settings}", beta, weights)
 
 
 class OneFeature(Learner):
@@ -76,7 +87,8 @@ class PassiveAggressiveII(Learner):
 
 
 def make(name: str, beta: float, weights=None) -> Learner:
-    """A learner by its stable name: gradient, kalman[:DRIFT], one-feature, confidence[:TAU],
+    """A learner by its stable name: gradient, kalman[:DRIFT or :prior=P,noise=R,drift=Q],
+    one-feature, confidence[:TAU],
     passive-aggressive, passive-aggressive-i, passive-aggressive-ii (beta is C for the last
     two)."""
     return Learner(name, beta, weights)

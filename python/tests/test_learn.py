@@ -26,6 +26,18 @@ def test_learners_by_class_and_name():
     assert learners.make("confidence:2", 1.0).name == "confidence:2"
 
 
+def test_kalman_settings():
+    # Prior variance 3, noise 2, beta 1, d = -1: K = 3/5, so w = 0.6 and Sigma = 1.2.
+    learner = learners.Kalman(1.0, weights=[0.0], prior=3.0, noise=2.0)
+    assert learner.name == "kalman:prior=3,noise=2"
+    learner.observe([2.0], [1.0])
+    np.testing.assert_allclose(learner.weights, [0.6], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(learner.covariance, [[1.2]], rtol=0, atol=1e-15)
+    assert learners.make("kalman:noise=0.5,drift=0.1", 1.0).name == "kalman:noise=0.5,drift=0.1"
+    with pytest.raises(amend.AmendError, match="kalman prior"):
+        learners.Kalman(1.0, prior=-1.0)
+
+
 def test_a_learner_sizes_itself_on_first_use():
     learner = learners.Kalman(0.5)
     assert learner.weights is None and learner.covariance is None

@@ -30,19 +30,23 @@
 //! xibar_k: the posterior mean of the intended trajectory, the Bayes choice under squared
 //! error; it meets every constraint because each xibar_k does and the weights sum to 1, and it
 //! moves smoothly as the evidence shifts rather than jumping between norms. Candidate k's
-//! reading is its posterior mean under the same model the evidence scores, read back:
+//! reading uses the same model the evidence scores, read back. It first estimates where the
+//! intended trajectory passes every corrected point, as its posterior mean there:
 //!
 //! ```text
-//! xibar_k = m + sum_eta P(eta | r, k) K[:, S] (K[S, S] + eta s_K N)^{-1} (q_S - m_S)
+//! xhat_k = m + sum_eta P(eta | r, k) K[:, S] (K[S, S] + eta s_K N)^{-1} (q_S - m_S)
 //! ```
 //!
 //! S every waypoint corrected so far, s_K = mean(diag K[F, F]), N = 1 on the earlier points'
 //! diagonal and 0 on the latest correction's (the robot meets the correction just given and
 //! sees the earlier ones through the noise the evidence found), m the reference moved to the
-//! current plan's ends (the deviation field is measured from the reference, so a reading does
-//! not build on adopted readings). Each reading is then held within the hull bound: per joint,
-//! no waypoint departs from m farther than the largest departure a correction asks of that
-//! joint, or than the latest correction's own extrapolation makes; beyond it, it is cut.
+//! current plan's ends. It then extrapolates the plan through those estimates (the latest
+//! exact), as the paper extrapolates one correction; a plan that is the interpretation last
+//! returned is first replaced by k's own reading in it, so that then the reading is exactly
+//! xhat_k (the other candidates' share of the mixture is not taken for k's). Each reading is
+//! held within the hull bound: per joint, no waypoint departs from the plan farther than the
+//! largest departure a corrected point asks of that joint, or than the latest correction's own
+//! extrapolation makes; beyond it, it is cut.
 //! The priors are never formed as n x n matrices (`prior.rs`).
 //!
 //! A person may also be asked which of two candidates' readings of a correction they

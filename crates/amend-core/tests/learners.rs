@@ -675,7 +675,14 @@ mod refusals {
             assert!(err.contains(expected), "{text}: {err}");
         }
         // Parameters are checked by build too, for specs made in code.
-        let err = message(LearnerSpec::Kalman { drift: -0.5 }.build(1, 1.0, &[0.0]));
+        let err = message(
+            LearnerSpec::Kalman {
+                drift: -0.5,
+                prior: 1.0,
+                noise: 1.0,
+            }
+            .build(1, 1.0, &[0.0]),
+        );
         assert!(
             err.contains("drift (process noise per correction) is -0.5"),
             "{err}"
@@ -870,7 +877,12 @@ mod names {
     #[test]
     fn display_parse_and_serde_round_trip() {
         let mut specs = LearnerSpec::all();
-        specs.push(LearnerSpec::Kalman { drift: 0.01 });
+        specs.push(LearnerSpec::Kalman {
+            drift: 0.01,
+            prior: 1.0,
+            noise: 1.0,
+        });
+        specs.push("kalman:prior=2,noise=0.5".parse().unwrap());
         specs.push(LearnerSpec::Confidence { threshold: 2.5 });
         specs.push(LearnerSpec::Confidence { threshold: 1e-7 });
         for spec in specs {
@@ -902,6 +914,48 @@ mod names {
             .unwrap_err()
             .to_string();
         assert!(err.contains("kalman drift"), "{err}");
+    }
+
+    /// `kalman:prior=P,noise=R,drift=Q` builds the filter with Sigma_0 = P I, R = R I,
+    /// Q = Q I: one step by hand, the labels, and every bad setting refused by name.
+    #[test]
+    fn kalman_settings_from_text() {
+        // Prior 3, noise 2, no drift, beta 1, d = -1: K = 3 / 5, w = 0.6, Sigma = 1.2.
+        let spec: LearnerSpec = "kalman:prior=3,noise=2".parse().unwrap();
+        let mut learner = spec.build(1, 1.0, &[0.0]).unwrap();
+        learner.observe(&Observation::new(&[2.0], &[1.0])).unwrap();
+        assert!((learner.weights()[0] - 0.6).abs() < 1e-15);
+        assert!((learner.covariance().unwrap()[(0, 0)] - 1.2).abs() < 1e-15);
+        // With drift 1 on top: P = 4, K = 4 / 6, w = 2/3, Sigma = 4/3.
+        let spec: LearnerSpec = " kalman: noise = 2 , drift=1, prior=3".parse().unwrap();
+        assert_eq!(spec.label(), "kalman:prior=3,noise=2,drift=1");
+        let mut learner = spec.build(1, 1.0, &[0.0]).unwrap();
+        learner.observe(&Observation::new(&[2.0], &[1.0])).unwrap();
+        assert!((learner.weights()[0] - 2.0 / 3.0).abs() < 1e-15);
+        assert!((learner.covariance().unwrap()[(0, 0)] - 4.0 / 3.0).abs() < 1e-15);
+        for (text, label) in [
+            ("kalman:prior=1,noise=1,drift=0", "kalman"),
+            ("kalman:drift=0.01", "kalman:0.01"),
+            ("kalman:noise=0.5", "kalman:noise=0.5"),
+        ] {
+            assert_eq!(
+                text.parse::<LearnerSpec>().unwrap().label(),
+                label,
+                "{text}"
+            );
+        }
+        for (text, names) in [
+            ("kalman:prior=-1", "kalman prior"),
+            ("kalman:noise=0", "kalman noise"),
+            ("kalman:drift=-2", "kalman drift"),
+            ("kalman:prio=2", "'prio'"),
+            ("kalman:prior=2,prior=3", "at most once"),
+            ("kalman:prior=x", "'x'"),
+            ("kalman:prior=2,", "prior=P, noise=R"),
+        ] {
+            let err = text.parse::<LearnerSpec>().unwrap_err().to_string();
+            assert!(err.contains(names), "{text}: {err}");
+        }
     }
 
     #[test]

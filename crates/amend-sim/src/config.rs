@@ -456,6 +456,25 @@ mod tests {
         assert!((betas[0] - 0.1).abs() < 1e-15 && (betas[10] - 10000.0).abs() < 1e-8);
     }
 
+    /// A learner's settings come from the config's text, as on the command line.
+    #[test]
+    fn learner_settings_from_a_config() {
+        let text = "learners = [\"kalman:prior=2,noise=0.5\", \"kalman:0.01\", \"confidence:2\"]";
+        let config = ExperimentConfig::from_toml_str(text, "settings.toml").unwrap();
+        let labels: Vec<String> = config.learners.iter().map(|l| l.label()).collect();
+        assert_eq!(
+            labels,
+            ["kalman:prior=2,noise=0.5", "kalman:0.01", "confidence:2"]
+        );
+        let err = ExperimentConfig::from_toml_str("learners = [\"kalman:prior=0\"]", "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("kalman prior") && err.contains("bad.toml"),
+            "{err}"
+        );
+    }
+
     #[test]
     fn bad_values_are_named() {
         let cases = [

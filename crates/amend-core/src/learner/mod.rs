@@ -310,7 +310,7 @@ pub trait Learner: Send + Sync {
 /// | text | spec |
 /// | --- | --- |
 /// | `gradient` | [`LearnerSpec::Gradient`] |
-/// | `kalman`, `kalman:DRIFT` | [`LearnerSpec::Kalman`] (drift 0 by default) |
+/// | `kalman`, `kalman:DRIFT`, `kalman:prior=P,noise=R,drift=Q` | [`LearnerSpec::Kalman`] (prior 1, noise 1, drift 0 by default; any subset of the keys) |
 /// | `one-feature` | [`LearnerSpec::OneFeature`] |
 /// | `confidence`, `confidence:THRESHOLD` | [`LearnerSpec::Confidence`] (threshold 1 by default) |
 /// | `passive-aggressive` | [`LearnerSpec::PassiveAggressive`] |
@@ -335,9 +335,15 @@ pub enum LearnerSpec {
     Gradient,
     /// A Gaussian belief updated by a Kalman filter, [`KalmanLearner`].
     Kalman {
-        /// Process noise added to the covariance (times the identity) before each correction,
-        /// in units of the observation noise: 0 for weights that never change (the default).
+        /// Process noise Q = drift I added to the covariance before each correction: 0 for
+        /// weights that never change (the default).
         drift: f64,
+        /// The prior covariance Sigma_0 = prior I (1 by default: one weight unit of standard
+        /// deviation, the scale of the simulated true weights).
+        prior: f64,
+        /// The observation noise R = noise I (1 by default: a correction trusted as much as
+        /// the prior).
+        noise: f64,
     },
     /// Only the feature the correction is about moves, [`OneFeatureLearner`].
     OneFeature,
@@ -360,6 +366,10 @@ pub enum LearnerSpec {
 
 /// The default drift of `kalman`.
 const DEFAULT_DRIFT: f64 = 0.0;
+/// The default prior variance of `kalman` (Sigma_0 = I).
+const DEFAULT_PRIOR: f64 = 1.0;
+/// The default observation noise variance of `kalman` (R = I).
+const DEFAULT_NOISE: f64 = 1.0;
 /// The default threshold of `confidence`.
 const DEFAULT_THRESHOLD: f64 = 1.0;
 
@@ -375,10 +385,12 @@ const NAMES: [&str; 7] = [
 ];
 
 impl LearnerSpec {
-    /// `kalman` with its default drift (0).
+    /// `kalman` with its defaults (prior 1, noise 1, drift 0).
     pub fn kalman() -> Self {
         LearnerSpec::Kalman {
             drift: DEFAULT_DRIFT,
+            prior: DEFAULT_PRIOR,
+            noise: DEFAULT_NOISE,
         }
     }
 
@@ -438,10 +450,27 @@ impl LearnerSpec {
     pub fn label(&self) -> String {
         match self {
             LearnerSpec::Gradient => "gradient".into(),
-            LearnerSpec::Kalman { drift } if drift.to_bits() == DEFAULT_DRIFT.to_bits() => {
-                "kalman".into()
+            LearnerSpec::Kalman {
+                drift,
+                prior,
+                noise,
+            } => {
+                let set: Vec<String> = [
+                    ("prior", prior, DEFAULT_PRIOR),
+                    ("noise", noise, DEFAULT_NOISE),
+                ]
+                .into_iter()
+                .filter(|(_, v, d)| v.to_bits() != d.to_bits())
+                .map(|(k, v, _)| format!("{k}={v}"))
+                .collect();
+                match (set.is_empty(), drift.to_bits() == DEFAULT_DRIFT.to_bits()) {
+                    (true, true) => "kalman".into(),
+                    // The drift alone keeps its short form, `kalman:0.01`.
+                    (true, false) => format!("kalman:{drift}"),
+                    (false, true) => format!("kalman:{}", set.join(",")),
+                    (false, false) => format!("kalman:{},drift={drift}", set.join(",")),
+                }
             }
-            LearnerSpec::Kalman { drift } => format!("kalman:{drift}"),
             LearnerSpec::OneFeature => "one-feature".into(),
             LearnerSpec::Confidence { threshold }
                 if threshold.to_bits() == DEFAULT_THRESHOLD.to_bits() =>
@@ -458,11 +487,26 @@ impl LearnerSpec {
     /// Checks the parameters.
     pub fn validate(&self) -> Result<()> {
         match *self {
-            LearnerSpec::Kalman { drift } if !(drift.is_finite() && drift >= 0.0) => {
+            LearnerSpec::Kalman { drift, .. } if !(drift.is_finite() && drift >= 0.0) => {
                 Err(Error::InvalidSetting {
                     what: "kalman drift (process noise per correction)".into(),
                     value: drift,
                     expected: "a finite number >= 0 (0: the weights never change)",
+                })
+            }
+            LearnerSpec::Kalman { prior, .. } if !(prior.is_finite() && prior > 0.0) => {
+                Err(Error::InvalidSetting {
+                    what: "kalman prior (the prior variance of each weight, Sigma_0 = prior I)"
+                        .into(),
+                    value: prior,
+                    expected: "a finite number > 0 (1 by default)",
+                })
+            }
+            LearnerSpec::Kalman { noise, .. } if !(noise.is_finite() && noise > 0.0) => {
+                Err(Error::InvalidSetting {
+                    what: "kalman noise (the observation noise variance, R = noise I)".into(),
+                    value: noise,
+                    expected: "a finite number > 0 (1 by default)",
                 })
             }
             LearnerSpec::Confidence { threshold }
@@ -486,10 +530,20 @@ impl LearnerSpec {
             LearnerSpec::Gradient => {
                 Box::new(GradientLearner::new(features, beta)?.with_initial(initial)?)
             }
-            LearnerSpec::Kalman { drift } => Box::new(
+            LearnerSpec::Kalman {
+                drift,
+                prior,
+                noise,
+            } => Box::new(
                 KalmanLearner::new(features, beta)?
                     .with_initial(initial)?
-                    .with_drift(drift)?,
+                    .with_drift(drift)?
+                    .with_prior_covariance(DMatrix::from_diagonal_element(
+                        features, features, prior,
+                    ))?
+                    .with_noise_covariance(DMatrix::from_diagonal_element(
+                        features, features, noise,
+                    ))?,
             ),
             LearnerSpec::OneFeature => {
                 Box::new(OneFeatureLearner::new(features, beta)?.with_initial(initial)?)
@@ -530,8 +584,21 @@ impl PartialEq for LearnerSpec {
             | (LearnerSpec::PassiveAggressive, LearnerSpec::PassiveAggressive)
             | (LearnerSpec::PassiveAggressiveI, LearnerSpec::PassiveAggressiveI)
             | (LearnerSpec::PassiveAggressiveII, LearnerSpec::PassiveAggressiveII) => true,
-            (LearnerSpec::Kalman { drift: a }, LearnerSpec::Kalman { drift: b })
-            | (
+            (
+                LearnerSpec::Kalman {
+                    drift: a,
+                    prior: pa,
+                    noise: na,
+                },
+                LearnerSpec::Kalman {
+                    drift: b,
+                    prior: pb,
+                    noise: nb,
+                },
+            ) => [(a, b), (pa, pb), (na, nb)]
+                .iter()
+                .all(|(x, y)| x.to_bits() == y.to_bits()),
+            (
                 LearnerSpec::Confidence { threshold: a },
                 LearnerSpec::Confidence { threshold: b },
             ) => a.to_bits() == b.to_bits(),
@@ -547,9 +614,16 @@ impl Hash for LearnerSpec {
     fn hash<H: Hasher>(&self, state: &mut H) {
         std::mem::discriminant(self).hash(state);
         match self {
-            LearnerSpec::Kalman { drift: p } | LearnerSpec::Confidence { threshold: p } => {
-                p.to_bits().hash(state)
+            LearnerSpec::Kalman {
+                drift,
+                prior,
+                noise,
+            } => {
+                for p in [drift, prior, noise] {
+                    p.to_bits().hash(state);
+                }
             }
+            LearnerSpec::Confidence { threshold: p } => p.to_bits().hash(state),
             LearnerSpec::Gradient
             | LearnerSpec::OneFeature
             | LearnerSpec::PassiveAggressive
@@ -567,7 +641,7 @@ impl fmt::Display for LearnerSpec {
 
 impl FromStr for LearnerSpec {
     type Err = Error;
-    /// Parses `gradient`, `kalman[:DRIFT]`, `one-feature`, `confidence[:THRESHOLD]`,
+    /// Parses `gradient`, `kalman[:DRIFT | :prior=P,noise=R,drift=Q]`, `one-feature`, `confidence[:THRESHOLD]`,
     /// `passive-aggressive`, `passive-aggressive-i`, `passive-aggressive-ii`.
     fn from_str(s: &str) -> Result<Self> {
         let text = s.trim();
@@ -602,9 +676,7 @@ impl FromStr for LearnerSpec {
             "passive-aggressive" => no_param(LearnerSpec::PassiveAggressive)?,
             "passive-aggressive-i" => no_param(LearnerSpec::PassiveAggressiveI)?,
             "passive-aggressive-ii" => no_param(LearnerSpec::PassiveAggressiveII)?,
-            "kalman" => LearnerSpec::Kalman {
-                drift: number("drift", "a number >= 0, e.g. kalman:0.01")?.unwrap_or(DEFAULT_DRIFT),
-            },
+            "kalman" => kalman_settings(s, param)?,
             "confidence" => LearnerSpec::Confidence {
                 threshold: number("threshold", "a number > 0, e.g. confidence:2")?
                     .unwrap_or(DEFAULT_THRESHOLD),
@@ -619,6 +691,66 @@ impl FromStr for LearnerSpec {
         spec.validate()?;
         Ok(spec)
     }
+}
+
+/// `kalman`'s settings: none, a bare number (the drift, `kalman:0.01`), or `key=value` pairs
+/// separated by commas, keys `prior`, `noise` and `drift`, each at most once.
+fn kalman_settings(given: &str, param: Option<&str>) -> Result<LearnerSpec> {
+    let (mut drift, mut prior, mut noise) = (DEFAULT_DRIFT, DEFAULT_PRIOR, DEFAULT_NOISE);
+    let bad =
+        |text: &str, parameter: &'static str, expected: &'static str| Error::LearnerParameter {
+            given: given.to_string(),
+            parameter,
+            text: text.to_string(),
+            expected,
+        };
+    const KEYS: &str = "prior=P, noise=R and/or drift=Q (numbers), e.g. kalman:prior=2,noise=0.5";
+    let Some(param) = param else {
+        return Ok(LearnerSpec::kalman());
+    };
+    if !param.contains('=') {
+        drift = param.parse().map_err(|_| {
+            bad(
+                param,
+                "drift",
+                "a number >= 0, e.g. kalman:0.01, or key=value settings",
+            )
+        })?;
+        return Ok(LearnerSpec::Kalman {
+            drift,
+            prior,
+            noise,
+        });
+    }
+    let mut seen: Vec<&str> = Vec::new();
+    for pair in param.split(',') {
+        let (key, value) = pair
+            .split_once('=')
+            .map(|(k, v)| (k.trim(), v.trim()))
+            .ok_or_else(|| bad(pair.trim(), "setting", KEYS))?;
+        let slot = match key {
+            "prior" => &mut prior,
+            "noise" => &mut noise,
+            "drift" => &mut drift,
+            _ => return Err(bad(key, "setting", KEYS)),
+        };
+        if seen.contains(&key) {
+            return Err(bad(
+                key,
+                "setting",
+                "each of prior, noise and drift at most once",
+            ));
+        }
+        seen.push(key);
+        *slot = value
+            .parse()
+            .map_err(|_| bad(value, "setting value", "a number"))?;
+    }
+    Ok(LearnerSpec::Kalman {
+        drift,
+        prior,
+        noise,
+    })
 }
 
 /// The learner name closest to `name`, if it is a plausible typo (edit distance <= 2, or a

@@ -53,8 +53,10 @@ pub struct Args {
 
     /// The learner (docs/LEARNERS.md):
     ///   gradient              w <- w - beta d, the paper's step (Zhang and Dragan 2019)
-    ///   kalman[:DRIFT]        a Gaussian belief over w, updated by a Kalman filter (Losey and
-    ///                         O'Malley 2018); DRIFT: process noise per correction (0)
+    ///   kalman[:SETTINGS]     a Gaussian belief over w, updated by a Kalman filter (Losey and
+    ///                         O'Malley 2018); SETTINGS: prior=P,noise=R,drift=Q, any of them
+    ///                         (Sigma_0 = P I, R = R I, process noise Q I; defaults 1, 1, 0),
+    ///                         or a bare number, the drift (kalman:0.01)
     ///   one-feature           only the feature the correction changed most for its range
     ///                         moves (Bajcsy et al. 2018)
     ///   confidence[:TAU]      the step scaled by how well the features explain the correction
