@@ -30,8 +30,8 @@
 //! xibar_k: the posterior mean of the intended trajectory, the Bayes choice under squared
 //! error; it meets every constraint because each xibar_k does and the weights sum to 1, and it
 //! moves smoothly as the evidence shifts rather than jumping between norms. Candidate k's
-//! reading uses the same model the evidence scores, read back. It first estimates where the
-//! intended trajectory passes every corrected point, as its posterior mean there:
+//! reading uses the same model the evidence scores, read back: its posterior mean given every
+//! corrected point,
 //!
 //! ```text
 //! xhat_k = m + sum_eta P(eta | r, k) K[:, S] (K[S, S] + eta s_K N)^{-1} (q_S - m_S)
@@ -40,13 +40,12 @@
 //! S every waypoint corrected so far, s_K = mean(diag K[F, F]), N = 1 on the earlier points'
 //! diagonal and 0 on the latest correction's (the robot meets the correction just given and
 //! sees the earlier ones through the noise the evidence found), m the reference moved to the
-//! current plan's ends. It then extrapolates the plan through those estimates (the latest
-//! exact), as the paper extrapolates one correction; a plan that is the interpretation last
-//! returned is first replaced by k's own reading in it, so that then the reading is exactly
-//! xhat_k (the other candidates' share of the mixture is not taken for k's). Each reading is
-//! held within the hull bound: per joint, no waypoint departs from the plan farther than the
-//! largest departure a corrected point asks of that joint, or than the latest correction's own
-//! extrapolation makes; beyond it, it is cut.
+//! current plan's ends. When the robot adopted the interpretation last returned, the reading
+//! is xhat_k itself; when it replanned, the plan is extrapolated through xhat_k's values at the
+//! earlier points and the latest correction, as the paper extrapolates one correction. Each
+//! reading is held within the hull bound: per joint, no waypoint departs (from m, or from a
+//! replanned plan) farther than the largest departure a correction asks of that joint, or
+//! than the latest correction's own extrapolation makes; beyond it, it is cut.
 //! The priors are never formed as n x n matrices (`prior.rs`).
 //!
 //! A person may also be asked which of two candidates' readings of a correction they
@@ -71,7 +70,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::constraints::{Correction, Goal, check_corrections};
 use crate::error::{Error, Result};
 use crate::extrapolate::extrapolate;
-use crate::norm::{DenseForm, InnerProduct, Norm};
+use crate::norm::Norm;
 use crate::prior::Prior;
 use crate::trajectory::Trajectory;
 
@@ -118,7 +117,7 @@ pub struct Belief {
     candidates: Vec<Norm>,
     /// What the first correction fixed: the reference trajectory, the goal rule, and each
     /// candidate's prior covariance K of the free waypoints (n x n, zero on pinned ends).
-    seen: Option<Seen>,
+    seen: Option<Box<Seen>>,
     /// The latest corrected configuration of every waypoint corrected so far.
     points: BTreeMap<usize, Vec<f64>>,
     /// The keys of `points`, oldest correction first (a waypoint corrected again moves last).
@@ -131,9 +130,11 @@ pub struct Belief {
     /// P(eta | corrections, k) over [`NOISE_RATIOS`] for every candidate: how noisy the
     /// corrections look under it, which its reading uses (uniform before any evidence).
     noise: Vec<[f64; NOISE_RATIOS.len()]>,
-    /// The interpretation last returned and each candidate's reading in it: a plan that
-    /// adopted the mixture is read by candidate k as if k's own reading had been adopted.
-    last: Option<Box<(Trajectory, Vec<Trajectory>)>>,
+    /// The interpretation last returned: a plan equal to it is one the robot adopted.
+    last: Option<Box<Trajectory>>,
+    /// Whether the plan of the last [`Belief::interpret`] was the one adopted before it, for
+    /// [`Belief::reading`] of that same plan.
+    adopted_last: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -179,6 +180,7 @@ impl Belief {
             log_answers: vec![0.0; k],
             noise: vec![UNIFORM_NOISE; k],
             last: None,
+            adopted_last: false,
         })
     }
 
@@ -200,19 +202,7 @@ impl Belief {
 
     /// P(k | corrections, answers) for every candidate (uniform before any evidence).
     pub fn probabilities(&self) -> Vec<f64> {
-        let log_posterior: Vec<f64> = self
-            .log_evidence
-            .iter()
-            .zip(&self.log_answers)
-            .map(|(e, a)| e + a)
-            .collect();
-        let top = log_posterior
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max);
-        let unnormalised: Vec<f64> = log_posterior.iter().map(|l| (l - top).exp()).collect();
-        let total: f64 = unnormalised.iter().sum();
-        unnormalised.iter().map(|u| u / total).collect()
+        posterior(&self.log_evidence, &self.log_answers)
     }
 
     /// The most probable candidate (the first of equals).
@@ -281,45 +271,29 @@ impl Belief {
         if corrections.is_empty() {
             return Err(Error::NoCorrections);
         }
-        check_corrections(xi.len(), xi.dof(), corrections, goal)?;
+        self.check_request(xi, corrections, goal)?;
         let seen = match &self.seen {
-            Some(seen) => {
-                let (n, dof) = (seen.reference.len(), seen.reference.dof());
-                if (xi.len(), xi.dof()) != (n, dof) {
-                    return Err(Error::BeliefShape {
-                        n: xi.len(),
-                        dof: xi.dof(),
-                        expected_n: n,
-                        expected_dof: dof,
-                    });
-                }
-                if goal != seen.goal {
-                    return Err(Error::BeliefGoal {
-                        goal: format!("{goal:?}").to_lowercase(),
-                        expected: format!("{:?}", seen.goal).to_lowercase(),
-                    });
-                }
-                seen.clone()
-            }
+            Some(seen) => (**seen).clone(),
             None => {
-                // Names that differ can name one inner product at this length (a width given
-                // in waypoints and one in percent): the evidence could never separate them.
-                for (a, first) in self.candidates.iter().enumerate() {
-                    for second in &self.candidates[a + 1..] {
-                        if same_norm_at(first, second, xi.len())? {
-                            return Err(Error::SameCandidates {
-                                first: first.to_string(),
-                                second: second.to_string(),
-                                n: xi.len(),
-                            });
-                        }
-                    }
-                }
                 let priors = self
                     .candidates
                     .iter()
                     .map(|norm| Prior::new(norm, xi.len(), goal))
                     .collect::<Result<Vec<_>>>()?;
+                // Names that differ can name one inner product at this length (a width given
+                // in waypoints and one in percent, or two kernels too narrow to differ from
+                // the identity): the evidence could never separate them.
+                for (a, first) in priors.iter().enumerate() {
+                    for (b, second) in priors.iter().enumerate().skip(a + 1) {
+                        if first.same_as(second) {
+                            return Err(Error::SameCandidates {
+                                first: self.candidates[a].to_string(),
+                                second: self.candidates[b].to_string(),
+                                n: xi.len(),
+                            });
+                        }
+                    }
+                }
                 Seen {
                     reference: xi.clone(),
                     goal,
@@ -347,18 +321,19 @@ impl Belief {
         // Read before anything is kept: a reading refused leaves the belief as it was.
         let earlier = earlier_points(&order, &points, corrections);
         let mean = prior_mean(&seen.reference, xi, goal)?;
+        let adopted = self.adopted(xi);
         let predictions = self
             .candidates
             .iter()
             .zip(&seen.priors)
             .zip(&noise)
-            .enumerate()
-            .map(|(k, ((norm, prior), noise))| {
+            .map(|((norm, prior), noise)| {
                 read_through(
                     norm,
                     Some((prior, noise)),
                     &mean,
-                    &self.as_read_by(k, xi)?,
+                    xi,
+                    adopted,
                     &earlier,
                     corrections,
                     goal,
@@ -366,12 +341,18 @@ impl Belief {
             })
             .collect::<Result<Vec<_>>>()?;
 
-        self.seen = Some(seen);
-        self.points = points;
-        self.order = order;
-        self.log_evidence = log_evidence;
-        self.noise = noise;
-        let p = self.probabilities();
+        let p = posterior(&log_evidence, &self.log_answers);
+        if p.iter().any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "the belief's probabilities (a candidate's evidence could not be computed)"
+                    .into(),
+                value: p
+                    .iter()
+                    .copied()
+                    .find(|v| !v.is_finite())
+                    .unwrap_or(f64::NAN),
+            });
+        }
         let mut mixture = vec![0.0; xi.as_flat().len()];
         for (weight, guess) in p.iter().zip(&predictions) {
             for (m, v) in mixture.iter_mut().zip(guess.as_flat()) {
@@ -388,8 +369,38 @@ impl Belief {
         if goal == Goal::Fixed {
             mixed.set_waypoint(xi.last_index(), xi.goal())?;
         }
-        self.last = Some(Box::new((mixed.clone(), predictions)));
+        self.seen = Some(Box::new(seen));
+        self.points = points;
+        self.order = order;
+        self.log_evidence = log_evidence;
+        self.noise = noise;
+        self.adopted_last = adopted;
+        self.last = Some(Box::new(mixed.clone()));
         Ok(mixed)
+    }
+
+    /// The checks every request passes before anything is read: the corrections, and the
+    /// trajectory's shape and goal rule against those of the first.
+    fn check_request(&self, xi: &Trajectory, corrections: &[Correction], goal: Goal) -> Result<()> {
+        check_corrections(xi.len(), xi.dof(), corrections, goal)?;
+        if let Some(seen) = &self.seen {
+            let (n, dof) = (seen.reference.len(), seen.reference.dof());
+            if (xi.len(), xi.dof()) != (n, dof) {
+                return Err(Error::BeliefShape {
+                    n: xi.len(),
+                    dof: xi.dof(),
+                    expected_n: n,
+                    expected_dof: dof,
+                });
+            }
+            if goal != seen.goal {
+                return Err(Error::BeliefGoal {
+                    goal: format!("{goal:?}").to_lowercase(),
+                    expected: format!("{:?}", seen.goal).to_lowercase(),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Candidate `k`'s reading of `xi`: its extrapolation through `latest`, the corrections
@@ -415,10 +426,15 @@ impl Belief {
                 expected: "an index below the number of candidates",
             });
         };
+        if latest.is_empty() {
+            return Err(Error::NoCorrections);
+        }
+        self.check_request(xi, latest, goal)?;
         let earlier = earlier_points(&self.order, &self.points, latest);
-        let xi = &self.as_read_by(k, xi)?;
+        // The plan interpret was given was compared with the interpretation before it.
+        let adopted = self.adopted_last;
         let Some(seen) = &self.seen else {
-            return read_through(norm, None, xi, xi, &earlier, latest, goal);
+            return read_through(norm, None, xi, xi, false, &earlier, latest, goal);
         };
         let mean = prior_mean(&seen.reference, xi, goal)?;
         read_through(
@@ -426,41 +442,20 @@ impl Belief {
             Some((&seen.priors[k], &self.noise[k])),
             &mean,
             xi,
+            adopted,
             &earlier,
             latest,
             goal,
         )
     }
 
-    /// The plan as candidate `k` reads it: when the robot adopted the interpretation last
-    /// returned (`xi` is it, to rounding), k's own reading in it, so that the share of the
-    /// mixture that came from the other candidates is not taken for k's; a plan made since
-    /// (the robot replanned) as it is.
-    fn as_read_by(&self, k: usize, xi: &Trajectory) -> Result<Trajectory> {
-        let Some((mixture, readings)) = self.last.as_deref() else {
-            return Ok(xi.clone());
-        };
-        let scale = 1.0 + mixture.as_flat().iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        if xi.max_abs_diff(mixture) > 1e-12 * scale {
-            return Ok(xi.clone());
-        }
-        let values: Vec<f64> = xi
-            .as_flat()
-            .iter()
-            .zip(readings[k].as_flat().iter().zip(mixture.as_flat()))
-            .map(|(x, (r, m))| x + (r - m))
-            .collect();
-        let mut read = Trajectory::from_flat(xi.len(), xi.dof(), values)?;
-        // The pinned ends are shared by every reading; keep them exact.
-        read.set_waypoint(0, xi.start())?;
-        if self
-            .seen
-            .as_ref()
-            .is_some_and(|seen| seen.goal == Goal::Fixed)
-        {
-            read.set_waypoint(xi.last_index(), xi.goal())?;
-        }
-        Ok(read)
+    /// Whether `xi` is the interpretation last returned (to rounding): the robot adopted it
+    /// rather than replanning.
+    fn adopted(&self, xi: &Trajectory) -> bool {
+        self.last.as_ref().is_some_and(|last| {
+            let scale = 1.0 + last.as_flat().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            xi.max_abs_diff(last) <= 1e-12 * scale
+        })
     }
 
     /// P(eta | corrections, k) for every candidate over [`NOISE_RATIOS`]: how noisy the
@@ -482,6 +477,22 @@ fn earlier_points(
         .filter(|&&i| latest.iter().all(|c| c.index != i))
         .map(|&i| Correction::new(i, points[&i].clone()))
         .collect()
+}
+
+/// P(k) from the log evidence and the log likelihood of the answers (uniform prior).
+fn posterior(log_evidence: &[f64], log_answers: &[f64]) -> Vec<f64> {
+    let log_posterior: Vec<f64> = log_evidence
+        .iter()
+        .zip(log_answers)
+        .map(|(e, a)| e + a)
+        .collect();
+    let top = log_posterior
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let unnormalised: Vec<f64> = log_posterior.iter().map(|l| (l - top).exp()).collect();
+    let total: f64 = unnormalised.iter().sum();
+    unnormalised.iter().map(|u| u / total).collect()
 }
 
 /// The prior mean of the intended trajectory when the robot plans `xi`: the reference (the
@@ -518,55 +529,26 @@ fn prior_mean(reference: &Trajectory, xi: &Trajectory, goal: Goal) -> Result<Tra
     Ok(mean)
 }
 
-/// Whether `a` and `b` are one inner product at length `n`: a width in percent is a width in
-/// waypoints once n is known; a custom matrix is compared entry by entry.
-fn same_norm_at(a: &Norm, b: &Norm, n: usize) -> Result<bool> {
-    let resolved = |norm: &Norm| -> Result<Norm> {
-        Ok(match norm {
-            Norm::RbfFraction(f) => Norm::Rbf(f.at(n)?),
-            other => other.clone(),
-        })
-    };
-    let (a, b) = (resolved(a)?, resolved(b)?);
-    let custom = |norm: &Norm| matches!(norm, Norm::CustomMetric(_) | Norm::CustomKernel(_));
-    if !(custom(&a) || custom(&b)) {
-        return Ok(a == b);
-    }
-    // A custom matrix is n x n already: compare the dense forms, a metric with a kernel
-    // through its inverse.
-    let close = |x: &DMatrix<f64>, y: &DMatrix<f64>| (x - y).abs().max() <= 1e-12 * x.abs().max();
-    Ok(match (a.dense(n)?, b.dense(n)?) {
-        (DenseForm::Metric(x), DenseForm::Metric(y))
-        | (DenseForm::Kernel(x), DenseForm::Kernel(y)) => close(&x, &y),
-        (DenseForm::Metric(m), DenseForm::Kernel(g))
-        | (DenseForm::Kernel(g), DenseForm::Metric(m)) => {
-            m.try_inverse().is_some_and(|inverse| close(&inverse, &g))
-        }
-    })
-}
-
 /// Candidate `norm`'s reading when the robot plans `xi` (see the module's documentation):
 ///
-/// 1. the belief's estimate of where xi* passes each earlier corrected point: the posterior
-///    mean under the prior centred on `mean` (the reference, [`prior_mean`]) given every
-///    corrected point, the `latest` exact and the `earlier` seen through the noise the
-///    evidence found (eta weighted by P(eta | corrections, k));
-/// 2. `xi` extrapolated through those estimates and the latest corrections, exactly, as the
-///    paper extrapolates (letting go of the oldest earlier points while the kernel system is
-///    too ill-conditioned to pin them all);
-/// 3. held within the hull bound: no joint of any waypoint departs from `xi` farther than the
-///    largest departure any of these points asks of that joint, or than the latest
-///    corrections' own extrapolation makes; a departure beyond it is cut to it.
+/// 1. the posterior mean under the prior centred on `mean` (the reference, [`prior_mean`])
+///    given every corrected point, the `latest` exact and the `earlier` seen through the noise
+///    the evidence found (eta weighted by P(eta | corrections, k));
+/// 2. if the plan was `adopted` (it is the interpretation last returned), that mean itself;
+///    otherwise `xi` extrapolated through its values at the earlier points and the latest
+///    corrections, exactly, as the paper extrapolates (letting go of the oldest earlier points
+///    while a kernel system is too ill-conditioned to pin them all);
+/// 3. held within the hull bound ([`hull_bound`], centred on `mean` or on `xi`); a departure
+///    beyond it is cut to it.
 ///
-/// When the robot has adopted the previous reading, 2 is exactly the posterior mean of step 1
-/// at every waypoint (the extrapolation reproduces what lies in the span of K[:, S]); when it
-/// has replanned, the plan is moved through the belief's estimates of every corrected point,
-/// as the person asked. Without a prior yet (no evidence), the latest alone.
+/// Without a prior yet (no evidence), the latest alone.
+#[allow(clippy::too_many_arguments)]
 fn read_through(
     norm: &Norm,
     prior: Option<(&Prior, &[f64; NOISE_RATIOS.len()])>,
     mean: &Trajectory,
     xi: &Trajectory,
+    adopted: bool,
     earlier: &[Correction],
     latest: &[Correction],
     goal: Goal,
@@ -577,37 +559,45 @@ fn read_through(
         }
         Ok(read)
     };
-    let alone = match prior {
-        // The paper's extrapolation of one correction is the prior's posterior mean given it
-        // alone: from the column the belief already holds.
-        Some((prior, noise)) if latest.len() == 1 => posterior_mean(prior, noise, xi, &[], latest)?
-            .map(|read| pin(read, &[]))
-            .transpose()?,
-        _ => None,
+    // The paper's extrapolation of the latest correction alone, from `from`. For a metric it
+    // is the prior's posterior mean given it alone: from the column the belief already holds
+    // (a kernel goes through the extrapolation, which refuses an ill-conditioned system).
+    let metric = matches!(norm, Norm::FiniteDifference(_) | Norm::Euclidean(_));
+    let alone_from = |from: &Trajectory| -> Result<Trajectory> {
+        if let Some((prior, noise)) = prior
+            && metric
+            && let Some(read) = posterior_mean(prior, noise, from, &[], latest)?
+        {
+            return pin(read, &[]);
+        }
+        pin(extrapolate(from, latest, norm, goal)?, &[])
     };
-    let alone = match alone {
-        Some(alone) => alone,
-        None => pin(extrapolate(xi, latest, norm, goal)?, &[])?,
-    };
+    let alone = alone_from(xi)?;
     let Some((prior, noise)) = prior.filter(|_| !earlier.is_empty()) else {
         return Ok(alone);
     };
     let Some(estimate) = posterior_mean(prior, noise, mean, earlier, latest)? else {
         return Ok(alone);
     };
+    if adopted {
+        // The plan is the last interpretation, itself read from the reference: the reading
+        // is the posterior mean itself, not a second extrapolation on top of the first
+        // (which would read the other candidates' share of the mixture as this one's, and
+        // re-interpolate an ill-conditioned kernel system through rounded points).
+        let bound = hull_bound(mean, earlier.iter().chain(latest), &alone_from(mean)?);
+        return pin(clip(estimate, mean, &bound)?, &[]);
+    }
     let denoised: Vec<Correction> = earlier
         .iter()
         .map(|c| Correction::new(c.index, estimate.waypoint(c.index).to_vec()))
         .collect();
-    let bound = hull_bound(xi, denoised.iter().chain(latest), &alone);
+    let bound = hull_bound(xi, earlier.iter().chain(latest), &alone);
     for first in 0..denoised.len() {
         let mut pinned = denoised[first..].to_vec();
         pinned.extend_from_slice(latest);
         // A metric's K[S, S] is well conditioned (the extrapolation needs no let-go): read it
         // from the columns the belief holds rather than factor A[F, F] again.
-        if matches!(norm, Norm::FiniteDifference(_) | Norm::Euclidean(_))
-            && let Some(read) = posterior_mean(prior, noise, xi, &[], &pinned)?
-        {
+        if metric && let Some(read) = posterior_mean(prior, noise, xi, &[], &pinned)? {
             return pin(clip(read, xi, &bound)?, &denoised[first..]);
         }
         match extrapolate(xi, &pinned, norm, goal) {
@@ -753,6 +743,7 @@ fn log_evidence(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::norm::{DenseForm, InnerProduct};
 
     fn line(n: usize, dof: usize) -> Trajectory {
         Trajectory::new(vec![vec![0.0; dof]; n]).unwrap()
@@ -1030,6 +1021,165 @@ mod tests {
             err.contains("index into the belief's 3 candidates) is 3"),
             "{err}"
         );
+    }
+
+    /// A robot that adopts each interpretation: every candidate's reading is then exactly its
+    /// posterior mean centred on the reference (the first trajectory), the earlier points noisy
+    /// and the latest exact, and the interpretation the belief's mixture of those; computed
+    /// here densely, noise weights included, for two candidates over three corrections.
+    #[test]
+    fn an_adopted_plan_is_read_as_each_candidates_own_posterior() {
+        let candidates = vec![Norm::euclidean(), Norm::rbf(2.0).unwrap()];
+        let mut belief = Belief::new(candidates.clone()).unwrap();
+        let n = 11;
+        let reference = Trajectory::straight_line(&[0.0], &[1.0], n).unwrap();
+        let given = [(3, 0.55), (6, 0.95), (4, 0.7)];
+        let mut plan = reference.clone();
+        for (t, q) in given {
+            plan = belief
+                .interpret(&plan, &[Correction::new(t, vec![q])], Goal::Fixed)
+                .unwrap();
+        }
+        let s = [3usize, 6, 4];
+        let y: Vec<f64> = given
+            .iter()
+            .map(|(t, q)| q - reference.waypoint(*t)[0])
+            .collect();
+        let p = belief.probabilities();
+        for t in 0..n {
+            let mut expected = reference.waypoint(t)[0];
+            for (k, norm) in candidates.iter().enumerate() {
+                let kk = dense_k(norm, n);
+                let scale = (1..n - 1).map(|i| kk[(i, i)]).sum::<f64>() / (n - 2) as f64;
+                let r = DVector::from_vec(y.clone());
+                let weights: Vec<f64> = NOISE_RATIOS
+                    .iter()
+                    .map(|eta| {
+                        let k_s = DMatrix::from_fn(3, 3, |a, b| {
+                            kk[(s[a], s[b])] / scale + if a == b { *eta } else { 0.0 }
+                        });
+                        let q = r.dot(&(k_s.clone().try_inverse().unwrap() * &r));
+                        (-(k_s.determinant().ln()) / 2.0 - 1.5 * q.ln()).exp()
+                    })
+                    .collect();
+                let total: f64 = weights.iter().sum();
+                let mut deviation = 0.0;
+                for (eta, w) in NOISE_RATIOS.iter().zip(&weights) {
+                    let mut system = DMatrix::from_fn(3, 3, |a, b| kk[(s[a], s[b])]);
+                    system[(0, 0)] += eta * scale;
+                    system[(1, 1)] += eta * scale;
+                    let alpha = system.try_inverse().unwrap() * &r;
+                    deviation += w / total * (0..3).map(|a| kk[(t, s[a])] * alpha[a]).sum::<f64>();
+                }
+                expected += p[k] * deviation;
+            }
+            let got = plan.waypoint(t)[0];
+            assert!(
+                (got - expected).abs() < 1e-12,
+                "waypoint {t}: {got} vs {expected}"
+            );
+        }
+        assert_eq!(plan.waypoint(4), &[0.7], "the latest exact");
+    }
+
+    /// What `reading` gives is what `interpret` mixed, for an adopted plan, under both goal
+    /// rules (a review found `reading` comparing the plan with the wrong interpretation).
+    #[test]
+    fn readings_are_what_interpret_mixed() {
+        for goal in [Goal::Fixed, Goal::Free] {
+            let mut belief = Belief::new(default_candidates()).unwrap();
+            let zeros = line(21, 1);
+            let m1 = belief
+                .interpret(&zeros, &[Correction::new(5, vec![0.5])], goal)
+                .unwrap();
+            let m2 = belief
+                .interpret(&m1, &[Correction::new(12, vec![0.3])], goal)
+                .unwrap();
+            let last = if goal == Goal::Free { 20 } else { 16 };
+            let latest = [Correction::new(last, vec![-0.2])];
+            let m3 = belief.interpret(&m2, &latest, goal).unwrap();
+            let p = belief.probabilities();
+            for t in 0..21 {
+                let mixed: f64 = (0..p.len())
+                    .map(|k| p[k] * belief.reading(k, &m2, &latest, goal).unwrap().waypoint(t)[0])
+                    .sum();
+                let got = m3.waypoint(t)[0];
+                assert!(
+                    (mixed - got).abs() < 1e-12,
+                    "{goal:?} at {t}: {mixed} vs {got}"
+                );
+            }
+        }
+    }
+
+    /// `reading` checks what it is given as `interpret` does: an error, never a panic.
+    #[test]
+    fn reading_refuses_bad_requests() {
+        let mut belief = Belief::new(vec![Norm::euclidean(), Norm::velocity()]).unwrap();
+        let xi = line(9, 1);
+        belief
+            .interpret(&xi, &[Correction::new(3, vec![0.5])], Goal::Fixed)
+            .unwrap();
+        for (plan, c, goal) in [
+            (line(9, 1), Correction::new(0, vec![0.1]), Goal::Fixed),
+            (line(9, 1), Correction::new(8, vec![0.1]), Goal::Fixed),
+            (line(9, 1), Correction::new(20, vec![0.1]), Goal::Fixed),
+            (line(12, 1), Correction::new(4, vec![0.1]), Goal::Fixed),
+            (line(9, 1), Correction::new(4, vec![0.1]), Goal::Free),
+            (line(9, 1), Correction::new(4, vec![0.1, 0.2]), Goal::Fixed),
+        ] {
+            for k in 0..2 {
+                assert!(
+                    belief
+                        .reading(k, &plan, std::slice::from_ref(&c), goal)
+                        .is_err()
+                );
+            }
+        }
+        assert!(belief.reading(0, &xi, &[], Goal::Fixed).is_err());
+    }
+
+    /// Norms that are one prior at this length under two names are refused, however they are
+    /// written: kernels too narrow to differ from the identity, and two such kernels.
+    #[test]
+    fn equal_priors_under_two_names_are_refused() {
+        for (a, b) in [
+            ("euclidean", "rbf:0.01"),
+            ("rbf:0.05", "rbf:0.06"),
+            ("rbf:2", "rbf:25%"),
+        ] {
+            let mut belief = Belief::new(vec![a.parse().unwrap(), b.parse().unwrap()]).unwrap();
+            let err = belief
+                .interpret(&line(9, 1), &[Correction::new(4, vec![1.0])], Goal::Fixed)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains(&format!("'{a}' and '{b}' are the same norm")),
+                "{err}"
+            );
+        }
+        let mut belief =
+            Belief::new(vec!["rbf:1".parse().unwrap(), "rbf:1.5".parse().unwrap()]).unwrap();
+        belief
+            .interpret(&line(9, 1), &[Correction::new(4, vec![1.0])], Goal::Fixed)
+            .unwrap();
+    }
+
+    /// A kernel too wide for the trajectory (its variance given the ends lost to rounding) is
+    /// refused, as the extrapolation refuses it, rather than read from rounding.
+    #[test]
+    fn a_kernel_too_wide_for_the_trajectory_is_refused() {
+        for sigma in ["rbf:1e5", "rbf:1e8"] {
+            let mut belief = Belief::new(vec![Norm::euclidean(), sigma.parse().unwrap()]).unwrap();
+            let before = belief.clone();
+            let err = belief
+                .interpret(&line(21, 1), &[Correction::new(5, vec![0.5])], Goal::Fixed)
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("too wide for 21 waypoints"), "{sigma}: {err}");
+            assert!(err.contains("rbf:1000"), "{sigma}: {err}");
+            assert_eq!(belief, before);
+        }
     }
 
     /// Issue 31's repro: a zero trajectory, earlier corrections 13 -> 0.5, 15 -> 0.3,

@@ -24,6 +24,10 @@ use crate::double_double::DoubleDouble;
 use crate::error::{Error, Result};
 use crate::norm::{DenseForm, InnerProduct, Kernel, Norm, Rbf};
 
+/// The smallest mean variance of a kernel given the pinned ends, as a share of the kernel's
+/// own variance, that is computed to better than about 1e-7.
+const MIN_CONDITIONED_VARIANCE: f64 = 1e-9;
+
 /// K for one candidate at one length and goal rule.
 #[derive(Debug, Clone)]
 pub(crate) struct Prior {
@@ -114,10 +118,31 @@ impl Prior {
                 };
                 let g_ee =
                     DMatrix::from_fn(ends.len(), ends.len(), |a, b| g.entry(ends[a], ends[b]));
+                let norm1 = |m: &DMatrix<f64>| {
+                    m.column_iter()
+                        .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+                        .fold(0.0, f64::max)
+                };
                 let g_ee_inverse = g_ee
+                    .clone()
                     .cholesky()
                     .ok_or_else(|| singular(0, f64::NAN))?
                     .inverse();
+                // The ends must be told apart, as the extrapolation requires of every pinned
+                // set (the same limit); otherwise K is rounding.
+                let condition = norm1(&g_ee) * norm1(&g_ee_inverse);
+                if condition.is_nan() || condition > 1e6 {
+                    return Err(Error::IllConditionedKernel {
+                        norm: norm.to_string(),
+                        indices: ends,
+                        condition,
+                        limit: 1e6,
+                        hint: format!(
+                            "the kernel is too wide for {n} waypoints: it cannot tell the \
+                             pinned ends apart; use a narrower width"
+                        ),
+                    });
+                }
                 Form::Kernel {
                     g,
                     ends: ends.clone(),
@@ -144,7 +169,46 @@ impl Prior {
         };
         let variances = prior.variances();
         prior.scale = variances.iter().sum::<f64>() / variances.len().max(1) as f64;
+        // A kernel's variance given the ends is a difference of nearly equal numbers; when it
+        // is below 1e-9 of the kernel's own, rounding is most of it (rbf:1e5 at n = 21 reads
+        // a plateau of rounding): refused, as the extrapolation refuses such a system.
+        if let Form::Kernel { g, .. } = &prior.form {
+            let own = (1..=free).map(|i| g.entry(i, i)).fold(0.0f64, f64::max);
+            if prior.scale.is_nan() || prior.scale <= MIN_CONDITIONED_VARIANCE * own {
+                return Err(Error::IllConditionedKernel {
+                    norm: norm.to_string(),
+                    indices: ends,
+                    condition: own / prior.scale.abs(),
+                    limit: 1.0 / MIN_CONDITIONED_VARIANCE,
+                    hint: format!(
+                        "the kernel is too wide for {n} waypoints: given the pinned ends, its \
+                         variance is lost to rounding; use a narrower width"
+                    ),
+                });
+            }
+        }
         Ok(prior)
+    }
+
+    /// Whether `other` is the same prior (the same K to 1e-12 of its size), compared on the
+    /// scale and on K's columns at the first, middle and last free waypoints: two names of one
+    /// inner product at this length, which no evidence could separate.
+    pub fn same_as(&self, other: &Prior) -> bool {
+        if (self.n, self.free) != (other.n, other.free) || self.free == 0 {
+            return false;
+        }
+        let close = |a: f64, b: f64, size: f64| (a - b).abs() <= 1e-12 * size;
+        if !close(
+            self.scale,
+            other.scale,
+            self.scale.abs().max(other.scale.abs()),
+        ) {
+            return false;
+        }
+        let at = [1, self.free.div_ceil(2), self.free];
+        let (a, b) = (self.columns(&at), other.columns(&at));
+        let size = a.abs().max().max(b.abs().max());
+        a.iter().zip(b.iter()).all(|(x, y)| close(*x, *y, size))
     }
 
     /// mean(diag K[F, F]).
