@@ -743,7 +743,6 @@ fn log_evidence(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::norm::{DenseForm, InnerProduct};
 
     fn line(n: usize, dof: usize) -> Trajectory {
         Trajectory::new(vec![vec![0.0; dof]; n]).unwrap()
@@ -881,26 +880,7 @@ mod tests {
     /// K of `norm` at length `n` with a fixed goal, by dense inversion (independent of the
     /// banded and kernel forms the belief uses).
     fn dense_k(norm: &Norm, n: usize) -> DMatrix<f64> {
-        let free: Vec<usize> = (1..n - 1).collect();
-        let pick = |m: &DMatrix<f64>, r: &[usize], c: &[usize]| {
-            DMatrix::from_fn(r.len(), c.len(), |i, j| m[(r[i], c[j])])
-        };
-        let k_free = match norm.dense(n).unwrap() {
-            DenseForm::Metric(a) => pick(&a, &free, &free).try_inverse().unwrap(),
-            DenseForm::Kernel(g) => {
-                let ends = [0, n - 1];
-                let g_fe = pick(&g, &free, &ends);
-                pick(&g, &free, &free)
-                    - &g_fe * pick(&g, &ends, &ends).try_inverse().unwrap() * g_fe.transpose()
-            }
-        };
-        let mut k = DMatrix::zeros(n, n);
-        for (a, &i) in free.iter().enumerate() {
-            for (b, &j) in free.iter().enumerate() {
-                k[(i, j)] = k_free[(a, b)];
-            }
-        }
-        k
+        crate::prior::dense_k(norm, n, Goal::Fixed)
     }
 
     /// Every candidate's reading is its posterior mean with the earlier corrections seen

@@ -321,39 +321,41 @@ fn band_column<T: Real, const B: usize>(f: &BandCholesky<T>, c: usize, out: &mut
     }
 }
 
+/// K by dense linear algebra (the way the belief computed it before this module), for the
+/// tests of this module and of the belief.
+#[cfg(test)]
+pub(crate) fn dense_k(norm: &Norm, n: usize, goal: Goal) -> DMatrix<f64> {
+    let free: Vec<usize> = match goal {
+        Goal::Fixed => (1..n - 1).collect(),
+        Goal::Free => (1..n).collect(),
+    };
+    let ends: Vec<usize> = match goal {
+        Goal::Fixed => vec![0, n - 1],
+        Goal::Free => vec![0],
+    };
+    let pick = |m: &DMatrix<f64>, r: &[usize], c: &[usize]| {
+        DMatrix::from_fn(r.len(), c.len(), |i, j| m[(r[i], c[j])])
+    };
+    let k_free = match norm.dense(n).unwrap() {
+        DenseForm::Metric(a) => pick(&a, &free, &free).try_inverse().unwrap(),
+        DenseForm::Kernel(g) => {
+            let g_fe = pick(&g, &free, &ends);
+            pick(&g, &free, &free)
+                - &g_fe * pick(&g, &ends, &ends).try_inverse().unwrap() * g_fe.transpose()
+        }
+    };
+    let mut k = DMatrix::zeros(n, n);
+    for (a, &i) in free.iter().enumerate() {
+        for (b, &j) in free.iter().enumerate() {
+            k[(i, j)] = k_free[(a, b)];
+        }
+    }
+    k
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// K by dense linear algebra, the way the belief computed it before this module.
-    fn dense_k(norm: &Norm, n: usize, goal: Goal) -> DMatrix<f64> {
-        let free: Vec<usize> = match goal {
-            Goal::Fixed => (1..n - 1).collect(),
-            Goal::Free => (1..n).collect(),
-        };
-        let ends: Vec<usize> = match goal {
-            Goal::Fixed => vec![0, n - 1],
-            Goal::Free => vec![0],
-        };
-        let pick = |m: &DMatrix<f64>, r: &[usize], c: &[usize]| {
-            DMatrix::from_fn(r.len(), c.len(), |i, j| m[(r[i], c[j])])
-        };
-        let k_free = match norm.dense(n).unwrap() {
-            DenseForm::Metric(a) => pick(&a, &free, &free).try_inverse().unwrap(),
-            DenseForm::Kernel(g) => {
-                let g_fe = pick(&g, &free, &ends);
-                pick(&g, &free, &free)
-                    - &g_fe * pick(&g, &ends, &ends).try_inverse().unwrap() * g_fe.transpose()
-            }
-        };
-        let mut k = DMatrix::zeros(n, n);
-        for (a, &i) in free.iter().enumerate() {
-            for (b, &j) in free.iter().enumerate() {
-                k[(i, j)] = k_free[(a, b)];
-            }
-        }
-        k
-    }
 
     /// Every kind of norm, both goal rules: the columns and the scale equal the dense K's.
     #[test]
