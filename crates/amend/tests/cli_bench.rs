@@ -6,7 +6,7 @@ use assert_cmd::Command;
 
 #[test]
 fn every_timing_benchmark_refuses_a_bad_budget() {
-    for bench in ["extrapolate", "kinematics", "plan"] {
+    for bench in ["extrapolate", "kinematics", "plan", "adaptive"] {
         for bad in ["0", "-1", "nan", "inf"] {
             let out = Command::cargo_bin("amend")
                 .unwrap()
@@ -55,5 +55,54 @@ fn bench_plan_writes_each_status_by_its_name() {
             names.contains(&status),
             "status {status:?} is not a Status name"
         );
+    }
+}
+
+/// `amend toy-world` runs deterministically from its flags and refuses bad ones by name.
+#[test]
+fn toy_world_runs_small_and_refuses_bad_flags() {
+    let run = |args: &[&str]| {
+        Command::cargo_bin("amend")
+            .unwrap()
+            .arg("toy-world")
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let small = [
+        "--worlds", "2", "--noise", "0.01", "--order", "random", "--after", "3,2", "--json",
+    ];
+    let out = run(&small);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cells = report["cells"].as_array().expect("cells");
+    assert_eq!(cells.len(), 6, "one per true norm");
+    assert_eq!(report["settings"]["checkpoints"], serde_json::json!([2, 3]));
+    for cell in cells {
+        assert_eq!(cell["ratio"].as_array().unwrap().len(), 2);
+        assert_eq!(cell["fixed"].as_array().unwrap().len(), 6);
+    }
+    assert_eq!(
+        run(&small).stdout,
+        out.stdout,
+        "the same seed, the same report"
+    );
+    for (args, needle) in [
+        (vec!["--worlds", "0"], "--worlds is 0"),
+        (vec!["--noise=-0.1"], "--noise has -0.1"),
+        (vec!["--after", "0,5"], "--after has 0"),
+        (vec!["--order", "nearest"], "invalid value 'nearest'"),
+    ] {
+        let out = run(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && out.stdout.is_empty(),
+            "{args:?} ran"
+        );
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
     }
 }
