@@ -258,7 +258,7 @@ impl Belief {
     }
 
     /// Adds the corrections of `xi` to the evidence, then reads `xi` under every candidate
-    /// (through every point corrected so far: [`Belief::reading`]) and returns the belief's
+    /// (given every point corrected so far: [`Belief::reading`]) and returns the belief's
     /// mixture of those readings. Refused corrections (or a trajectory of another shape, or
     /// another goal rule, than the first) change nothing.
     pub fn interpret(
@@ -403,12 +403,10 @@ impl Belief {
         Ok(())
     }
 
-    /// Candidate `k`'s reading of `xi`: its extrapolation through `latest`, the corrections
-    /// this belief has just taken as evidence (always kept), and every earlier corrected
-    /// point, each waypoint at its latest configuration (the module's documentation says
-    /// why), letting go of the earliest of those while the candidate's kernel system is too
-    /// ill-conditioned to pin them all. What [`Belief::interpret`] mixes, and what a person
-    /// asked which reading they meant is shown.
+    /// Candidate `k`'s reading of `xi` given `latest`, the corrections this belief has just
+    /// taken as evidence (met exactly), and every earlier corrected point (seen through the
+    /// noise the evidence found), as the module's documentation says. What
+    /// [`Belief::interpret`] mixes, and what a person asked which reading they meant is shown.
     pub fn reading(
         &self,
         k: usize,
